@@ -1,0 +1,161 @@
+"""Command line: ``chair-imagination classify | evaluate | calibrate | synth``.
+
+Exit codes: 0 success, 2 bad input or settings (one line on stderr), 1 internal error.
+Standard output carries only the command's own output (``--json`` prints exactly one JSON
+object): C libraries that print (pybullet, V-HACD) are sent to /dev/null.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Is it a chair? Imagine sitting on it (Wu, Misra, Chirikjian, ICRA 2020).")
+
+
+class Units(str, Enum):
+    m = "m"
+    cm = "cm"
+    mm = "mm"
+    inch = "in"
+
+
+class Engine(str, Enum):
+    pybullet = "pybullet"
+    mujoco = "mujoco"
+
+
+def _reserve_stdout() -> None:
+    """Point fd 1 at /dev/null and keep Python's sys.stdout on the real standard output."""
+    if getattr(_reserve_stdout, "done", False):
+        return
+    try:
+        sys.stdout.flush()
+        real = os.dup(1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+        sys.stdout = io.TextIOWrapper(os.fdopen(real, "wb", buffering=0), encoding="utf-8",
+                                      line_buffering=True, write_through=True)
+    except (OSError, ValueError, AttributeError):
+        return  # not a real file descriptor (e.g. under a test runner's capture): nothing to guard
+    _reserve_stdout.done = True
+
+
+def _fail(message: str, code: int = 2) -> "typer.Exit":
+    typer.echo(f"chair-imagination: {message}", err=True)
+    return typer.Exit(code)
+
+
+def load_settings(settings_file: Optional[Path], preset: Optional[str], engine: Optional[Engine],
+                  workers: Optional[int], seed: Optional[int]):
+    """Settings from a preset and/or a TOML file, with command-line overrides on top."""
+    from .settings import Settings
+
+    if settings_file is not None:
+        # The file overrides the preset given on the command line (or its own ``preset`` key).
+        s = Settings.from_toml(settings_file, base=preset)
+    else:
+        s = Settings.preset(preset) if preset else Settings()
+    changes = {}
+    if engine is not None:
+        changes["engine"] = engine.value
+    if workers is not None:
+        changes["workers"] = workers
+    if seed is not None:
+        changes["seed"] = seed
+    return s.replace(**changes) if changes else s
+
+
+@app.command()
+def classify(
+    mesh: Optional[Path] = typer.Argument(None, help="Mesh file (OBJ, OFF, STL, PLY, GLB/GLTF). "
+                                          "Default: the example chair bundled with the package."),
+    json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object."),
+    units: Units = typer.Option(Units.m, "--units", help="Unit of the file's coordinates."),
+    scale: float = typer.Option(1.0, "--scale", help="Extra uniform scale factor."),
+    settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
+    preset: Optional[str] = typer.Option(None, "--preset", help="paper (default), fast, reference or ci."),
+    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Processes for the sitting trials."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice."),
+    render: Optional[Path] = typer.Option(None, "--render", help="Write renders of the imagination to this folder."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks of internal errors."),
+):
+    """Decide whether MESH is a chair, and how to stand it so a person can sit."""
+    _reserve_stdout()
+    from .mesh import InputError
+    from .pipeline import default_example, imagine
+    from .settings import SettingsError
+
+    path = mesh if mesh is not None else default_example()
+    try:
+        s = load_settings(settings_file, preset, engine, workers, seed)
+        progress = None if json_out else _stage_printer()
+        result = imagine(path, s, units=units.value, scale=scale, keep=render is not None, progress=progress)
+    except (InputError, SettingsError) as exc:
+        raise _fail(str(exc))
+    except Exception as exc:  # noqa: BLE001 - one line unless --debug
+        if debug:
+            raise
+        raise _fail(f"{path}: internal error: {type(exc).__name__}: {exc}", code=1)
+    verdict = result.verdict if render is not None else result
+    if render is not None:
+        from .render import render_imagination
+
+        try:
+            files = render_imagination(result, render)
+        except Exception as exc:  # noqa: BLE001
+            if debug:
+                raise
+            raise _fail(f"{render}: could not render: {type(exc).__name__}: {exc}", code=1)
+        if not json_out:
+            typer.echo("renders: " + ", ".join(str(f) for f in files), err=True)
+    if json_out:
+        sys.stdout.write(verdict.to_json() + "\n")
+    else:
+        sys.stdout.write(verdict.summary() + "\n")
+
+
+def _stage_printer():
+    if not sys.stderr.isatty():
+        return None
+
+    def show(stage: str, done: int, total: int) -> None:
+        sys.stderr.write(f"\r{stage}: {done}/{total}   ")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+@app.command()
+def synth(
+    out: Path = typer.Argument(..., help="Output folder (meshes/ and labels.csv)."),
+    n: int = typer.Option(200, "--n", min=1, help="Number of objects."),
+    seed: int = typer.Option(0, "--seed", help="Dataset seed."),
+    chair_fraction: float = typer.Option(0.35, "--chair-fraction", min=0.0, max=1.0),
+):
+    """Write a labelled synthetic furniture set (randomly oriented, mixed formats)."""
+    _reserve_stdout()
+    from .synthetic import generate_dataset
+
+    rows = generate_dataset(out, n, seed, chair_fraction=chair_fraction)
+    chairs = sum(r["label"] == "chair" for r in rows)
+    sys.stdout.write(f"wrote {len(rows)} objects ({chairs} chairs) to {out}/labels.csv\n")
+
+
+def main() -> None:  # pragma: no cover - console entry point alternative
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,164 @@
+"""The physics world: one narrow interface, one implementation per engine.
+
+Only this package imports a physics engine.  The stages (``stability``, ``sitting``) talk to a
+:class:`World`, which owns exactly one engine instance (for pybullet: one client, passed
+explicitly to every call; no global connection).  Frames and units: world z up, metres,
+seconds, kilograms; object poses are the pose of the object's OBB frame with the position of its
+centre of mass (the paper attaches the body frame to the COM).
+
+Contact parameters are given as *effective pairwise* values (object against ground, agent
+against anything); each engine maps them to its own combination rules.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["World", "Contacts", "make_world", "ENGINES", "import_pybullet"]
+
+ENGINES = ("pybullet", "mujoco")
+
+
+def import_pybullet():
+    """Import pybullet without its build-time banner on stderr (users read stderr for errors)."""
+    import sys
+
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    import os
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        import pybullet
+
+        return pybullet
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return pybullet
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Contact points between the agent and the object at one instant.
+
+    Attributes
+    ----------
+    points_on_agent_m : dict[int, (k, 3) float]
+        For each agent link index with contacts, the contact positions on the agent (world).
+    """
+
+    points_on_agent_m: dict
+
+    def count(self, link: int) -> int:
+        pts = self.points_on_agent_m.get(link)
+        return 0 if pts is None else int(len(pts))
+
+    def points(self, link: int) -> np.ndarray:
+        pts = self.points_on_agent_m.get(link)
+        return np.zeros((0, 3)) if pts is None else pts
+
+
+class World(ABC):
+    """A physics world holding a ground plane, an object and optionally the agent."""
+
+    engine: str = ""
+
+    @abstractmethod
+    def reset(self, *, time_step_s: float, gravity_mps2: float, solver_iterations: int) -> None:
+        """Empty the world and set its global parameters (bitwise-fresh state)."""
+
+    @abstractmethod
+    def add_ground(self, *, lateral_friction: float = 1.0) -> int:
+        """Add the infinite plane z = 0."""
+
+    @abstractmethod
+    def add_object(self, obj, *, com_position_m, R_world_obb, restitution: float,
+                   lateral_friction: float, fixed: bool = False) -> int:
+        """Add a :class:`~chair_imagination.preprocess.PreparedObject`.
+
+        ``com_position_m`` places its centre of mass; ``R_world_obb`` orients its OBB frame.
+        ``restitution`` is the effective coefficient against the ground.
+        """
+
+    @abstractmethod
+    def add_agent(self, agent, *, base_position_m, base_quaternion_xyzw, joint_positions,
+                  motors: str = "reference") -> int:
+        """Add an :class:`~chair_imagination.agent.AgentModel` in configuration ``joint_positions``."""
+
+    @abstractmethod
+    def set_object_pose(self, body: int, *, com_position_m, R_world_obb) -> None:
+        """Teleport an object and zero its velocity."""
+
+    @abstractmethod
+    def set_gravity(self, gravity_mps2_xyz) -> None:
+        """Set the gravity vector (m/s², world)."""
+
+    @abstractmethod
+    def step(self, n: int = 1) -> None:
+        """Advance the simulation by ``n`` steps."""
+
+    @abstractmethod
+    def object_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """(COM position (3,), R_world_obb (3, 3)) of an object."""
+
+    @abstractmethod
+    def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """(linear (3,), angular (3,)) velocity of a body's base."""
+
+    @abstractmethod
+    def agent_base_position(self, agent: int) -> np.ndarray:
+        """World position (3,) of the agent's base frame."""
+
+    @abstractmethod
+    def joint_positions(self, agent: int) -> np.ndarray:
+        """The agent's 18 joint positions (rad; the fixed root joint reads 0)."""
+
+    @abstractmethod
+    def joint_velocities(self, agent: int) -> np.ndarray:
+        """The agent's 18 joint rates (rad/s)."""
+
+    @abstractmethod
+    def link_frames(self, agent: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (18, 3) and orientations (18, 3, 3) of the agent's links (world)."""
+
+    @abstractmethod
+    def contacts(self, agent: int, obj: int) -> Contacts:
+        """Current contact points between the agent's links and the object."""
+
+    @abstractmethod
+    def touches_ground(self, body: int) -> bool:
+        """Whether any link of ``body`` touches the ground plane."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release the engine."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def make_world(engine: str = "pybullet") -> World:
+    """A new world of the named engine ("pybullet" or "mujoco")."""
+    if engine == "pybullet":
+        from .bullet import BulletWorld
+
+        return BulletWorld()
+    if engine == "mujoco":
+        from .mujoco import MujocoWorld  # optional extra
+
+        return MujocoWorld()
+    raise ValueError(f"unknown physics engine {engine!r} (choose from {', '.join(ENGINES)})")

@@ -1,0 +1,188 @@
+"""The whole method on one object: preprocess → stable poses → sitting trials → verdict."""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from . import __version__, affordance
+from .agent import build_agent
+from .mesh import InputError, load_mesh, validate_mesh
+from .physics import make_world
+from .preprocess import prepare
+from .settings import Settings
+from .sitting import TrialRunner, imagine_functional_poses
+from .stability import R_from_euler, imagine_stable_poses
+from .verdict import StablePoseReport, Verdict, pose_in_mesh_frame
+
+__all__ = ["imagine", "versions", "Imagination"]
+
+
+def versions(engine: str = "pybullet") -> dict:
+    """Versions of everything that can change a verdict."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"chair_imagination": __version__, "python": platform.python_version(),
+           "numpy": np.__version__, "trimesh": trimesh.__version__}
+    for pkg in ("scipy", "pybullet", "coacd", "mujoco"):
+        if pkg == "mujoco" and engine != "mujoco":
+            continue
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            pass
+    out["engine"] = engine
+    return out
+
+
+class Imagination:
+    """Everything computed for one object (kept for renders and diagnostics).
+
+    Attributes: ``obj`` (PreparedObject), ``poses`` (list of StablePose), ``drops``,
+    ``agent`` (AgentModel), ``outcomes`` (list of PoseOutcome), ``verdict`` (Verdict).
+    """
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m", scale: float = 1.0,
+            name: str | None = None, keep: bool = False, progress=None):
+    """Decide whether an object is a chair by imagining sitting on it.
+
+    Parameters
+    ----------
+    mesh_or_path : str, path-like or trimesh.Trimesh
+        A mesh file (OBJ, OFF, STL, PLY, GLB/GLTF) or a mesh, in any orientation.
+    settings : Settings, optional
+        Defaults to the paper's settings.
+    units, scale :
+        Unit of the file's coordinates ("m", "cm", "mm", "in") and an extra factor.
+    name : str, optional
+        Label used in the verdict and messages (defaults to the path).
+    keep : bool
+        Return an :class:`Imagination` (with the verdict as ``.verdict``) instead of the verdict.
+    progress : callable, optional
+        Called as ``progress(stage, done, total)`` as the stages advance.
+
+    Returns
+    -------
+    Verdict (or Imagination with ``keep=True``)
+
+    Raises
+    ------
+    InputError
+        The mesh cannot be used (the message names the file and the problem).
+    """
+    s = settings or Settings()
+    t_start = time.perf_counter()
+    if isinstance(mesh_or_path, trimesh.Trimesh):
+        label = name or "<mesh>"
+        mesh = mesh_or_path.copy()
+        if units != "m" or scale != 1.0:
+            from .mesh import UNITS_M
+
+            mesh.apply_scale(UNITS_M[units] * scale)
+        validate_mesh(mesh, label)
+    elif isinstance(mesh_or_path, (str, os.PathLike)):
+        label = name or str(mesh_or_path)
+        mesh = load_mesh(mesh_or_path, units=units, scale=scale)
+    else:
+        raise InputError(f"{name or mesh_or_path!r}: expected a file path or a trimesh.Trimesh")
+
+    obj = prepare(mesh, s.preprocess, name=label, seed=s.seed)
+    t_pre = time.perf_counter()
+
+    world = make_world(s.engine)
+    try:
+        if progress:
+            progress("stable poses", 0, 1)
+        poses, drops = imagine_stable_poses(world, obj, s.stability, seed=s.seed)
+        if progress:
+            progress("stable poses", 1, 1)
+        t_stable = time.perf_counter()
+        agent = build_agent(obj.extents_m, s.agent)
+        if s.workers > 1:
+            world.close()
+        runner = TrialRunner(obj, poses, agent, s)
+        try:
+            outcomes = imagine_functional_poses(obj, poses, agent, s, runner, progress=progress)
+        finally:
+            runner.close()
+    finally:
+        world.close()
+    t_func = time.perf_counter()
+
+    verdict = _verdict(label, obj, poses, drops, agent, outcomes, s,
+                       timings={"preprocess": t_pre - t_start, "stable": t_stable - t_pre,
+                                "functional": t_func - t_stable, "total": t_func - t_start})
+    if keep:
+        return Imagination(obj=obj, poses=poses, drops=drops, agent=agent, outcomes=outcomes,
+                           verdict=verdict, settings=s, mesh=mesh)
+    return verdict
+
+
+def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, timings) -> Verdict:
+    scores = [o.score for o in outcomes]
+    cand = affordance.select_candidate(scores, s.decision.candidate_height_mean)
+    cand_score = scores[cand] if cand is not None else None
+    S = affordance.sitting_quality(cand_score, s.decision.quality)
+    N = cand_score.N if cand_score is not None else 0
+    is_chair = affordance.decide(S, N, s.decision)
+
+    reports = []
+    for p, o in zip(poses, outcomes):
+        ps = o.score
+        reports.append(StablePoseReport(
+            rotation_world_from_mesh=pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj).rotation_world_from_mesh,
+            up_in_mesh_frame=pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj).up_in_mesh_frame,
+            com_height_m=round(p.com_height_m, 6), top_height_m=round(o.top_height_m, 6), n_drops=p.n_drops,
+            status=o.status, correct_sittings=ps.N if ps else (0 if o.status == "skipped_low" else None),
+            n_trials=ps.n_trials if ps else 0,
+            mean_sitting_height_m=(ps.H_mean_correct_m if ps and ps.N else None),
+            mean_joint_score=(ps.J_mean if ps and ps.N else None),
+            mean_link_score=(ps.L_mean if ps and ps.N else None),
+            sitting_quality=(affordance.sitting_quality(ps, s.decision.quality) if ps else None)))
+
+    best_trial = None
+    functional = None
+    if cand is not None:
+        o = outcomes[cand]
+        t = o.trials[o.best_trial]
+        sc = o.trial_scores[o.best_trial]
+        best_trial = {"pose_index": cand, "yaw_rad": round(t.yaw_rad, 9),
+                      "position_index": t.spec.position_index, "J": sc.J, "L": sc.L, "H_m": sc.H_m,
+                      "contacts": dict(zip(affordance.CONTACT_LINKS, sc.contacts)), "steps": t.steps,
+                      "end": t.end}
+        if is_chair:
+            roll, pitch = poses[cand].roll_pitch
+            R = R_from_euler(roll, pitch, t.yaw_rad)  # the orientation the agent sat best in
+            functional = pose_in_mesh_frame(R, poses[cand].com_height_m, obj)
+
+    n_steps = [t.steps for o in outcomes for t in o.trials]
+    trials = {"per_pose": s.sitting.yaw_count * s.sitting.position_count, "run": len(n_steps),
+              "mean_steps": float(np.mean(n_steps)) if n_steps else 0.0,
+              "drops": len(drops), "stable_drops": int(sum(d.stable for d in drops)),
+              "mean_drop_steps": float(np.mean([d.steps for d in drops])) if drops else 0.0}
+    warnings = []
+    if not poses:
+        warnings.append("no drop came to rest: the object has no stable pose")
+    return Verdict(
+        file=label, is_chair=bool(is_chair), sitting_quality=float(S), correct_sittings=int(N),
+        functional_pose=functional, candidate_pose_index=cand, best_trial=best_trial, stable_poses=reports,
+        object={"extents_m": np.round(obj.extents_m, 6).tolist(), "mass_kg": round(obj.mass_kg, 6),
+                "com_obb_m": np.round(obj.com_obb_m, 6).tolist(), **obj.info},
+        agent={"scale": round(agent.scale, 6), "standing_height_m": round(agent.standing_height_m, 4),
+               "mass_kg": round(agent.total_mass_kg, 4)},
+        trials=trials, timings_s={k: round(v, 4) for k, v in timings.items()},
+        settings=s.to_dict(), versions=versions(s.engine), seed=s.seed, warnings=warnings)
+
+
+def default_example() -> Path:
+    """The example mesh bundled with the package."""
+    return Path(__file__).parent / "data" / "example_chair.obj"

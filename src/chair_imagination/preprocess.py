@@ -1,0 +1,530 @@
+"""Preprocessing: OBB frame, convex decomposition for collision, mass properties.
+
+Frames
+------
+``mesh``
+    The input file's own axes, scaled to metres.
+``obb``
+    The minimum-volume oriented bounding box frame (trimesh ``oriented_bounds``): box centred
+    at the origin, edges along the axes, extents increasing along x, y, z (longest on z).
+    ``x_obb = R_obb_from_mesh @ x_mesh + t_obb_from_mesh``.
+
+Everything downstream (drops, sitting trials) works on the object in the OBB frame; the verdict
+maps poses back to the mesh frame.
+
+Collision geometry
+------------------
+Real meshes are rarely watertight (multi-part CAD files, open scans), so the object is
+represented, as in the paper, by a set of convex hulls:
+
+1. Connected parts that are already (nearly) convex become their own hull exactly.
+2. The rest goes to the configured decomposer: V-HACD (pybullet's bindings, the algorithm of
+   the reference), CoACD, or a single convex hull.  Decomposers run in a forked child process
+   with a time limit, so a crash in their C++ code becomes a clear error, not a dead process.
+3. Results are cached on disk, keyed by the OBB-frame mesh and the decomposition settings.
+
+Mass, centre of mass and inertia are integrated over the hulls at the configured density (the
+reference does the same: meshlab on the V-HACD mesh), which is defined for every input.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import multiprocessing
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from .mesh import InputError
+from .settings import PreprocessSettings
+
+__all__ = ["PreparedObject", "prepare", "obb_transform", "decompose", "mass_properties",
+           "cache_dir", "DECOMPOSITION_VERSION"]
+
+#: Bump when the decomposition code changes in a way that changes its output.
+DECOMPOSITION_VERSION = 1
+
+#: Largest number of near-convex parts kept as exact hulls; beyond it the whole mesh is decomposed.
+_MAX_PART_HULLS = 48
+
+
+@dataclass(frozen=True)
+class PreparedObject:
+    """An object ready for simulation, in its OBB frame.
+
+    Attributes
+    ----------
+    name : str
+        Label for messages (usually the file path).
+    R_obb_from_mesh : (3, 3) float
+        Rotation of the OBB transform.
+    t_obb_from_mesh_m : (3,) float
+        Translation of the OBB transform (metres).
+    extents_m : (3,) float
+        OBB extents, increasing (x smallest, z largest).
+    vertices_obb_m, faces : arrays
+        The (possibly simplified) visual mesh in the OBB frame.
+    hulls : tuple of ((k, 3) float, (f, 3) int)
+        Convex collision hulls in the OBB frame.
+    mass_kg : float
+    com_obb_m : (3,) float
+        Centre of mass in the OBB frame.
+    inertia_obb_kgm2 : (3, 3) float
+        Inertia tensor about the COM, in OBB axes.
+    info : dict
+        Diagnostics: face counts, watertightness, simplification, decomposition method and
+        time, cache hit.
+    """
+
+    name: str
+    R_obb_from_mesh: np.ndarray
+    t_obb_from_mesh_m: np.ndarray
+    extents_m: np.ndarray
+    vertices_obb_m: np.ndarray
+    faces: np.ndarray
+    hulls: tuple
+    mass_kg: float
+    com_obb_m: np.ndarray
+    inertia_obb_kgm2: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    @property
+    def diagonal_m(self) -> float:
+        """Length of the OBB diagonal."""
+        return float(np.linalg.norm(self.extents_m))
+
+    def hull_points_obb(self) -> np.ndarray:
+        """All hull vertices stacked, (n, 3), OBB frame (for lowest/highest point queries)."""
+        return np.vstack([v for v, _ in self.hulls])
+
+
+# ---------------------------------------------------------------------- top level
+def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *,
+            name: str = "<mesh>", seed: int = 0) -> PreparedObject:
+    """Run the whole preprocessing stage on a metric mesh.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Validated input mesh, metres, file frame (see :func:`chair_imagination.mesh.load_mesh`).
+    settings : PreprocessSettings
+    name : str
+        Used in error messages and diagnostics.
+    seed : int
+        Seed for decomposers that take one.
+
+    Raises
+    ------
+    InputError
+        Implausible size, or a decomposition that failed or produced nothing usable.
+    """
+    s = settings or PreprocessSettings()
+    n_faces_in = int(len(mesh.faces))
+    largest = float(np.ptp(mesh.vertices, axis=0).max())
+    if largest < s.min_extent_m:
+        raise InputError(
+            f"{name}: implausibly small ({largest * 1000:.2f} mm across); if the file is not in "
+            f"metres, pass --units (mm, cm, in) or --scale")
+    if largest > s.max_extent_m:
+        raise InputError(
+            f"{name}: implausibly large ({largest:.1f} m across); if the file is in millimetres "
+            f"or centimetres, pass --units mm or --units cm (or --scale)")
+
+    work = mesh
+    simplified = False
+    if n_faces_in > s.simplify_above_faces:
+        work = simplify(mesh, s.simplify_target_faces)
+        simplified = True
+
+    T_obb_from_mesh, extents = obb_transform(work)
+    R = T_obb_from_mesh[:3, :3]
+    t = T_obb_from_mesh[:3, 3]
+    v_obb = work.vertices @ R.T + t
+    faces = np.asarray(work.faces, dtype=np.int64)
+    obb_mesh = trimesh.Trimesh(v_obb, faces, process=False)
+
+    t0 = time.perf_counter()
+    hulls, method, cache_hit = decompose(obb_mesh, s, seed=seed, name=name)
+    decomposition_s = time.perf_counter() - t0
+    if not hulls:
+        raise InputError(f"{name}: convex decomposition produced no hulls")
+
+    watertight = bool(obb_mesh.is_watertight)
+    if s.mass_source == "mesh_if_watertight" and watertight and obb_mesh.volume > 0:
+        mass, com, inertia = _mesh_mass_properties(obb_mesh, s.density_kg_m3)
+        mass_from = "mesh"
+    else:
+        mass, com, inertia = mass_properties(hulls, s.density_kg_m3)
+        mass_from = "hulls"
+    if not (mass > 0 and np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
+        raise InputError(f"{name}: no volume (mass properties are degenerate)")
+
+    info = {
+        "n_faces_input": n_faces_in,
+        "n_faces_used": int(len(faces)),
+        "simplified": simplified,
+        "watertight": watertight,
+        "n_parts": int(_n_components(obb_mesh)),
+        "decomposition": method,
+        "n_hulls": len(hulls),
+        "decomposition_s": round(decomposition_s, 4),
+        "decomposition_cached": cache_hit,
+        "mass_from": mass_from,
+    }
+    return PreparedObject(
+        name=name, R_obb_from_mesh=R, t_obb_from_mesh_m=t, extents_m=np.asarray(extents, float),
+        vertices_obb_m=v_obb, faces=faces, hulls=tuple(hulls), mass_kg=float(mass),
+        com_obb_m=np.asarray(com, float), inertia_obb_kgm2=np.asarray(inertia, float), info=info,
+    )
+
+
+def obb_transform(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum-volume OBB of a mesh (paper Fig. 3b).
+
+    Returns
+    -------
+    T_obb_from_mesh : (4, 4) float
+        Homogeneous transform taking mesh coordinates into the OBB frame.
+    extents_m : (3,) float
+        Box extents in the OBB frame, sorted increasing (x ≤ y ≤ z).
+    """
+    T, extents = trimesh.bounds.oriented_bounds(mesh, ordered=True)
+    T = np.asarray(T, dtype=np.float64)
+    extents = np.asarray(extents, dtype=np.float64)
+    # ordered=True promises increasing extents; enforce it (and det +1) so that the stable-pose
+    # grid, the agent scale (middle extent) and L_sit (smallest) always mean the same thing.
+    order = np.argsort(extents, kind="stable")
+    if not np.array_equal(order, [0, 1, 2]):
+        P = np.eye(3)[order]
+        if np.linalg.det(P) < 0:
+            P[0] *= -1
+        T4 = np.eye(4)
+        T4[:3, :3] = P
+        T = T4 @ T
+        extents = extents[order]
+    if np.linalg.det(T[:3, :3]) < 0:
+        T[0, :] *= -1
+    return T, extents
+
+
+def simplify(mesh: trimesh.Trimesh, target_faces: int) -> trimesh.Trimesh:
+    """Quadric decimation of a dense mesh to about ``target_faces`` faces."""
+    import fast_simplification
+
+    v, f = fast_simplification.simplify(
+        np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64),
+        target_reduction=max(0.0, 1.0 - target_faces / max(len(mesh.faces), 1)))
+    out = trimesh.Trimesh(v, f, process=False)
+    if len(out.faces) == 0:
+        return mesh
+    return out
+
+
+# ---------------------------------------------------------------------- decomposition
+def decompose(mesh_obb: trimesh.Trimesh, s: PreprocessSettings, *, seed: int = 0,
+              name: str = "<mesh>") -> tuple[list, str, bool]:
+    """Convex collision hulls of a mesh (OBB frame), cached on disk.
+
+    Returns
+    -------
+    hulls : list of ((k, 3) float, (f, 3) int)
+    method : str
+        What produced them, e.g. ``"parts+vhacd"``.
+    cache_hit : bool
+    """
+    key = _cache_key(mesh_obb, s, seed)
+    path = cache_dir(s) / f"{key}.npz"
+    if s.cache and path.exists():
+        try:
+            return _read_hulls(path) + (True,)
+        except Exception:  # a damaged cache entry is recomputed, never trusted
+            pass
+
+    hulls, method = _decompose_uncached(mesh_obb, s, seed=seed, name=name)
+    if s.cache:
+        _write_hulls(path, hulls, method)
+    return hulls, method, False
+
+
+def _decompose_uncached(mesh_obb, s: PreprocessSettings, *, seed: int, name: str):
+    if s.decomposition == "convex_hull":
+        return [_hull(mesh_obb.vertices)], "convex_hull"
+
+    # Parts that are convex already are kept exactly; only the rest needs the decomposer.
+    kept, rest = _split_convex_parts(mesh_obb)
+    if rest is None:
+        return kept, "parts"
+    if s.decomposition == "vhacd":
+        hulls = _isolated(_vhacd, rest.vertices, rest.faces, s, name=name)
+    elif s.decomposition == "coacd":
+        hulls = _isolated(_coacd, rest.vertices, rest.faces, s, seed, name=name)
+    else:  # pragma: no cover - guarded by Settings
+        raise ValueError(s.decomposition)
+    hulls = [h for h in (_hull(v) for v, _ in hulls) if h is not None]
+    if not hulls:  # decomposer returned nothing usable: fall back to one hull of the rest
+        h = _hull(rest.vertices)
+        hulls = [h] if h is not None else []
+    method = ("parts+" if kept else "") + s.decomposition
+    return kept + hulls, method
+
+
+def _split_convex_parts(mesh_obb: trimesh.Trimesh, tol_abs_m: float = 0.01, tol_rel: float = 0.03):
+    """Split off connected parts that are within tolerance of their own convex hull.
+
+    A part counts as convex when no point of its hull surface lies farther than
+    ``max(tol_abs_m, tol_rel · part size)`` from the part's surface.  Returns the kept hulls and
+    the remaining mesh (or None when nothing remains).
+    """
+    parts = mesh_obb.split(only_watertight=False)
+    if len(parts) > 4 * _MAX_PART_HULLS:
+        return [], mesh_obb
+    kept, rest = [], []
+    for part in parts:
+        hull = _hull(part.vertices)
+        if hull is None or len(part.faces) < 4:
+            rest.append(part)
+            continue
+        hv, hf = hull
+        hull_mesh = trimesh.Trimesh(hv, hf, process=False)
+        size = float(np.ptp(hv, axis=0).max())
+        tol = max(tol_abs_m, tol_rel * size)
+        if _hull_gap(part, hull_mesh) <= tol:
+            kept.append(hull)
+        else:
+            rest.append(part)
+    if len(kept) > _MAX_PART_HULLS:
+        return [], mesh_obb
+    if not rest:
+        return kept, None
+    return kept, trimesh.util.concatenate(rest)
+
+
+def _hull_gap(part: trimesh.Trimesh, hull: trimesh.Trimesh, n: int = 300) -> float:
+    """Largest distance from the hull's surface to the part's surface (sampled, metres)."""
+    rng_seed = 0
+    hp, _ = trimesh.sample.sample_surface(hull, n, seed=rng_seed)
+    pp, _ = trimesh.sample.sample_surface(part, 10 * n, seed=rng_seed)
+    pp = np.vstack([pp, part.vertices])
+    d, _ = cKDTree(pp).query(np.vstack([hp, hull.vertices]))
+    return float(d.max())
+
+
+def _hull(points) -> tuple[np.ndarray, np.ndarray] | None:
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) < 4:
+        return None
+    try:
+        h = trimesh.convex.convex_hull(pts, qhull_options="QbB Pp Qt")
+    except Exception:
+        return None
+    if len(h.faces) < 4 or not (h.volume > 1e-12):
+        return None
+    return np.asarray(h.vertices, np.float64), np.asarray(h.faces, np.int64)
+
+
+def _vhacd(vertices, faces, s: PreprocessSettings):
+    from .physics import import_pybullet
+
+    pybullet = import_pybullet()
+
+    with tempfile.TemporaryDirectory(prefix="chair-vhacd-") as d:
+        src, dst, log = (os.path.join(d, n) for n in ("in.obj", "out.obj", "log.txt"))
+        trimesh.Trimesh(vertices, faces, process=False).export(src)
+        pybullet.vhacd(src, dst, log, resolution=int(s.vhacd_resolution), concavity=0.0025,
+                       maxNumVerticesPerCH=int(s.max_hull_vertices), minVolumePerCH=0.0001)
+        return _read_obj_objects(dst)
+
+
+def _coacd(vertices, faces, s: PreprocessSettings, seed: int):
+    import coacd
+
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(
+        coacd.Mesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int32)),
+        threshold=s.coacd_threshold, max_convex_hull=s.coacd_max_hulls,
+        preprocess_mode=s.coacd_preprocess_mode,
+        preprocess_resolution=s.coacd_preprocess_resolution, resolution=s.coacd_resolution,
+        mcts_nodes=s.coacd_mcts_nodes, mcts_iterations=s.coacd_mcts_iterations,
+        mcts_max_depth=s.coacd_mcts_depth, max_ch_vertex=s.max_hull_vertices, decimate=True,
+        seed=seed)
+    return [(np.asarray(v), np.asarray(f)) for v, f in parts]
+
+
+def _read_obj_objects(path: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Read the hulls of a multi-object OBJ (one ``o`` block per hull, global vertex indices)."""
+    verts: list[list[float]] = []
+    objects: list[list[list[int]]] = []
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("o "):
+                objects.append([])
+            elif line.startswith("v "):
+                verts.append([float(x) for x in line.split()[1:4]])
+            elif line.startswith("f "):
+                if not objects:
+                    objects.append([])
+                objects[-1].append([int(tok.split("/")[0]) - 1 for tok in line.split()[1:4]])
+    v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
+    out = []
+    for faces in objects:
+        if not faces:
+            continue
+        f = np.asarray(faces, dtype=np.int64)
+        used = np.unique(f)
+        out.append((v[used], np.searchsorted(used, f)))
+    return out
+
+
+def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
+    """Run ``fn(*args)`` in a forked child; C++ crashes and hangs become InputError.
+
+    Decomposers print to the process's stdout from C++; the child's stdout goes to /dev/null.
+    """
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def child():
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            send.send(("ok", fn(*args)))
+        except BaseException as exc:  # noqa: BLE001 - reported to the parent
+            send.send(("error", f"{type(exc).__name__}: {exc}"))
+        finally:
+            send.close()
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    send.close()
+    try:
+        if not recv.poll(timeout_s):
+            proc.kill()
+            raise InputError(f"{name}: convex decomposition did not finish within {timeout_s:.0f} s")
+        try:
+            status, payload = recv.recv()
+        except EOFError:
+            proc.join(5)
+            raise InputError(
+                f"{name}: convex decomposition crashed (exit code {proc.exitcode}); "
+                f"try --settings with preprocess.decomposition = \"convex_hull\" or \"coacd\"") from None
+    finally:
+        recv.close()
+        proc.join(5)
+        if proc.is_alive():
+            proc.kill()
+    if status != "ok":
+        raise InputError(f"{name}: convex decomposition failed ({payload})")
+    return payload
+
+
+# ---------------------------------------------------------------------- mass properties
+def mass_properties(hulls, density_kg_m3: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, COM and inertia about the COM of a union of convex hulls (overlaps count twice).
+
+    Parameters
+    ----------
+    hulls : sequence of ((k, 3) float, (f, 3) int)
+        Closed convex hulls, metres, any frame.
+    density_kg_m3 : float
+
+    Returns
+    -------
+    mass_kg : float
+    com_m : (3,) float
+        In the hulls' frame.
+    inertia_kgm2 : (3, 3) float
+        About the COM, in the hulls' axes.
+    """
+    mass = 0.0
+    first = np.zeros(3)
+    second = np.zeros((3, 3))  # Σ (I_i about origin)
+    for v, f in hulls:
+        m = trimesh.Trimesh(v, f, process=False)
+        m.fix_normals()  # outward winding: volume integrals need it
+        props = m.mass_properties
+        vol = float(props.volume)
+        if not vol > 0:
+            continue
+        mi = vol * density_kg_m3
+        ci = np.asarray(props.center_mass)
+        Ii = np.asarray(props.inertia) * density_kg_m3  # trimesh: unit density, about its COM
+        mass += mi
+        first += mi * ci
+        second += Ii + mi * (np.dot(ci, ci) * np.eye(3) - np.outer(ci, ci))
+    if mass <= 0:
+        return 0.0, np.full(3, np.nan), np.full((3, 3), np.nan)
+    com = first / mass
+    inertia = second - mass * (np.dot(com, com) * np.eye(3) - np.outer(com, com))
+    return mass, com, 0.5 * (inertia + inertia.T)
+
+
+def _mesh_mass_properties(mesh, density):
+    props = mesh.mass_properties
+    vol = float(props.volume)
+    return vol * density, np.asarray(props.center_mass), np.asarray(props.inertia) * density
+
+
+# ---------------------------------------------------------------------- cache
+def cache_dir(s: PreprocessSettings) -> Path:
+    """Folder of the decomposition cache (created on demand)."""
+    if s.cache_dir:
+        d = Path(s.cache_dir)
+    elif os.environ.get("CHAIR_IMAGINATION_CACHE"):
+        d = Path(os.environ["CHAIR_IMAGINATION_CACHE"])
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        d = Path(base) / "chair-imagination"
+    return d
+
+
+def _cache_key(mesh_obb, s: PreprocessSettings, seed: int) -> str:
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(np.round(mesh_obb.vertices, 9), dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(mesh_obb.faces, dtype="<i8").tobytes())
+    relevant = {k: getattr(s, k) for k in (
+        "decomposition", "coacd_threshold", "coacd_preprocess_mode", "coacd_preprocess_resolution",
+        "coacd_resolution", "coacd_mcts_iterations", "coacd_mcts_depth", "coacd_mcts_nodes",
+        "coacd_max_hulls", "max_hull_vertices", "vhacd_resolution")}
+    relevant["seed"] = seed if s.decomposition == "coacd" else 0
+    relevant["version"] = DECOMPOSITION_VERSION
+    h.update(json.dumps(relevant, sort_keys=True).encode())
+    return h.hexdigest()[:32]
+
+
+def _write_hulls(path: Path, hulls, method: str) -> None:
+    arrays = {"method": np.array(method)}
+    for i, (v, f) in enumerate(hulls):
+        arrays[f"v{i}"] = v
+        arrays[f"f{i}"] = f
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # Write then rename, so a killed run never leaves a truncated entry behind.
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    except OSError:
+        logging.getLogger(__name__).warning("could not write decomposition cache %s", path)
+
+
+def _read_hulls(path: Path):
+    with np.load(path, allow_pickle=False) as data:
+        n = sum(1 for k in data.files if k.startswith("v"))
+        hulls = [(data[f"v{i}"], data[f"f{i}"]) for i in range(n)]
+        return hulls, str(data["method"])
+
+
+def _n_components(mesh) -> int:
+    try:
+        return int(trimesh.graph.connected_components(mesh.face_adjacency, nodes=np.arange(len(mesh.faces)),
+                                                       min_len=1).__len__())
+    except Exception:
+        return -1

@@ -1,0 +1,602 @@
+"""Every tunable number of the method, in one typed settings object.
+
+The defaults are the paper's values (``docs/method.md`` of the shared docs
+gathers them); where the paper is silent, the authors' reference code's
+effective behaviour is the default.  Every place where the paper and the
+reference code disagree is a named *variant* (a ``Literal`` string setting),
+so both can be run and compared on data.
+
+Settings are frozen dataclasses grouped by pipeline stage.  They round-trip
+through plain dicts and TOML::
+
+    s = Settings()                          # the paper
+    s = Settings.preset("fast")             # the fast mode (same protocol, shortcuts on)
+    s = s.replace(decision={"S_thr": 4.0})  # a modified copy
+    s = Settings.from_toml("my.toml")       # partial files override the defaults
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal, get_args, get_origin, get_type_hints
+
+import tomli_w
+
+__all__ = [
+    "PreprocessSettings",
+    "StabilitySettings",
+    "AgentSettings",
+    "SittingSettings",
+    "AffordanceSettings",
+    "DecisionSettings",
+    "Settings",
+    "SettingsError",
+]
+
+
+class SettingsError(ValueError):
+    """A settings file or override names an unknown key or holds a bad value."""
+
+
+@dataclass(frozen=True)
+class PreprocessSettings:
+    """Mesh preparation: OBB frame, convex decomposition, mass properties.
+
+    Attributes
+    ----------
+    density_kg_m3 : float
+        Uniform density used for mass, centre of mass and inertia (paper: 600, "comparable to wood").
+    decomposition : {"vhacd", "coacd", "convex_hull"}
+        Decomposer for the parts of the mesh that are not convex already (convex connected parts
+        always become their own hull): V-HACD 2 through ``pybullet.vhacd`` (the reference's
+        algorithm; default), CoACD, or one convex hull of those parts.
+    coacd_threshold : float
+        CoACD concavity threshold (its own default 0.05; lower gives more hulls).
+    coacd_preprocess_mode : {"auto", "on", "off"}
+        CoACD's manifold pre-processing; "auto" runs it only on non-manifold input.
+    coacd_preprocess_resolution : int
+        Voxel resolution of that pre-processing.
+    coacd_resolution : int
+        Surface sampling resolution of CoACD's cost function.
+    coacd_mcts_iterations, coacd_mcts_depth, coacd_mcts_nodes : int
+        CoACD's Monte-Carlo tree search budget (its defaults: 150, 3, 20).
+    coacd_max_hulls : int
+        Merge hulls down to at most this many (-1: no limit).
+    max_hull_vertices : int
+        Vertices per hull at most (the reference's V-HACD used 32).
+    vhacd_resolution : int
+        Voxel count when ``decomposition = "vhacd"`` (the reference passed 1e6; 1e5 keeps the
+        seat/back concavities of furniture at a tenth of the time).
+    mass_source : {"hulls", "mesh_if_watertight"}
+        Where mass properties come from.  "hulls" integrates the convex hulls, as the reference
+        does (meshlab on the V-HACD mesh); it works for every mesh, watertight or not.
+        "mesh_if_watertight" uses the input surface when it is closed and falls back to the hulls.
+    simplify_above_faces : int
+        Meshes with more faces are simplified (quadric decimation) before decomposition.
+    simplify_target_faces : int
+        Face count to simplify to.
+    min_extent_m, max_extent_m : float
+        Plausible size range of the largest extent after unit conversion; outside it the input
+        is rejected with a message suggesting ``--units`` / ``--scale``.
+    cache : bool
+        Keep decompositions on disk, keyed by mesh content and these settings.
+    cache_dir : str
+        Cache folder; "" means ``$CHAIR_IMAGINATION_CACHE`` or ``~/.cache/chair-imagination``.
+    """
+
+    density_kg_m3: float = 600.0
+    decomposition: Literal["vhacd", "coacd", "convex_hull"] = "vhacd"
+    coacd_threshold: float = 0.05
+    coacd_preprocess_mode: Literal["auto", "on", "off"] = "auto"
+    coacd_preprocess_resolution: int = 50
+    coacd_resolution: int = 2000
+    coacd_mcts_iterations: int = 150
+    coacd_mcts_depth: int = 3
+    coacd_mcts_nodes: int = 20
+    coacd_max_hulls: int = -1
+    max_hull_vertices: int = 32
+    vhacd_resolution: int = 100_000
+    mass_source: Literal["hulls", "mesh_if_watertight"] = "hulls"
+    simplify_above_faces: int = 100_000
+    simplify_target_faces: int = 20_000
+    min_extent_m: float = 0.02
+    max_extent_m: float = 10.0
+    cache: bool = True
+    cache_dir: str = ""
+
+
+@dataclass(frozen=True)
+class StabilitySettings:
+    """Stable pose imagination: the drops (method sheet §3, paper §III-A).
+
+    Attributes
+    ----------
+    grid_step_rad : float
+        Roll/pitch increment of the drop orientations over [0, 2π) (paper π/10; reference 2π/15).
+    drop_clearance_m : float
+        The OBB centre is released at ½‖OBB diagonal‖ plus this height (paper: 5 cm).
+    time_step_s : float
+        Physics step (1/240 s in paper and code).
+    max_steps : int
+        Steps per drop (paper 1000; reference 1200).
+    window_steps : int
+        Stability window at the end of a drop (paper: last 50 steps).
+    pos_threshold_m : float
+        Sum of COM displacements over the window at most this (reference 0.01 m).
+    rot_threshold_frobenius : float
+        Sum of ‖R_i − R_{i−1}‖_F over the window at most this, when ``rotation_metric`` is
+        "frobenius" (default 0.01·√2, the Frobenius size of a 0.01 rad rotation).
+    rot_threshold_rad : float
+        Sum of rotation angles over the window at most this, when ``rotation_metric`` is
+        "angle" (reference 0.01 rad).
+    rotation_metric : {"frobenius", "angle"}
+        How a change of orientation is measured: the paper's Frobenius norm or the reference's
+        rotation angle.  Paper: the choice does not change results.
+    equivalence : {"up_vector", "paper", "reference"}
+        When two stable poses are one (equal up to yaw and x-y translation).
+        "paper": ‖R(α,β,0) − R(α',β',0)‖_F < ``equiv_threshold_frobenius`` and
+        |z − z'| < ``equiv_z_threshold_m``, with (α, β) the Euler roll and pitch.
+        "reference": relative rotation angle < ``equiv_threshold_rad``, or a relative rotation
+        about the vertical (1 − |a_z| < ``equiv_axis_threshold``) with |Δz| below the z threshold.
+        "up_vector" (default): the world up axes expressed in the body frame differ by less than
+        ``equiv_threshold_rad`` and |Δz| is below the z threshold.  It is the paper's criterion
+        ("equal roll, pitch and height") without its Euler-angle singularity: at pitch ±π/2
+        (an object lying on its smallest OBB face, common for tables and boards) roll and yaw
+        are mixed, so the paper's test keeps the same pose once per landing yaw.  Measured: 6
+        instead of 35 poses for a dev-set table (m_90a1cd61ef), 9 instead of 17 for a chair
+        (m_1f6f0ff568), the same classes otherwise; every extra class costs 54 sitting trials.
+    equiv_threshold_frobenius : float
+        Rotation threshold of the "paper" test (0.05·√2: the size of a 0.05 rad rotation).
+    equiv_threshold_rad : float
+        Rotation threshold of the "reference" and "up_vector" tests (reference 0.05 rad).
+    equiv_z_threshold_m : float
+        Threshold on the COM height difference (reference 0.05 m).
+    equiv_axis_threshold : float
+        Vertical-axis tolerance of the "reference" equivalence (0.05).
+    restitution : float
+        Effective coefficient of restitution object–ground (paper 0.1; the reference's
+        effective value is 0 because pybullet multiplies the plane's 0 with the object's 0.1).
+    lateral_friction : float
+        Effective Coulomb friction object–ground (1.0 in the reference).
+    gravity_mps2 : float
+        Gravity magnitude (paper and code: 10).
+    gravity_noise_mps2 : float
+        Reference-only random horizontal gravity (0..this in +x and +y, redrawn every step);
+        0 disables it (the paper has none).  When on, it is drawn from the seeded generator.
+    solver_iterations : int
+        Constraint solver iterations per step (pybullet default 50).
+    early_stop : bool
+        Stop a drop once the stability test holds over a running window of ``window_steps``
+        (a shortcut of the fast mode; the faithful mode always runs ``max_steps``).
+    fold_euler_symmetry : bool
+        Skip the grid orientations (α, β) with α ≥ π whose twin (α − π, π − β) equals them up
+        to a yaw of π, and so drops to the same pose up to yaw (fast mode).
+    """
+
+    grid_step_rad: float = math.pi / 10
+    drop_clearance_m: float = 0.05
+    time_step_s: float = 1.0 / 240.0
+    max_steps: int = 1000
+    window_steps: int = 50
+    pos_threshold_m: float = 0.01
+    rot_threshold_frobenius: float = 0.01 * math.sqrt(2.0)
+    rot_threshold_rad: float = 0.01
+    rotation_metric: Literal["frobenius", "angle"] = "frobenius"
+    equivalence: Literal["up_vector", "paper", "reference"] = "up_vector"
+    equiv_threshold_frobenius: float = 0.05 * math.sqrt(2.0)
+    equiv_threshold_rad: float = 0.05
+    equiv_z_threshold_m: float = 0.05
+    equiv_axis_threshold: float = 0.05
+    restitution: float = 0.1
+    lateral_friction: float = 1.0
+    gravity_mps2: float = 10.0
+    gravity_noise_mps2: float = 0.0
+    solver_iterations: int = 50
+    early_stop: bool = False
+    fold_euler_symmetry: bool = False
+
+
+@dataclass(frozen=True)
+class AgentSettings:
+    """The articulated human body and its scaling to the object (method sheet §4).
+
+    Attributes
+    ----------
+    scale_at_ref : float
+        Body scale (1 = the unit body of 6.26 m standing height) for an object whose middle
+        OBB extent is ``scale_ref_extent_m`` (reference: 0.22, i.e. 1.38 m tall).
+    scale_ref_extent_m : float
+        Reference middle extent (0.60 m).
+    scale_slope_per_m : float
+        Change of scale per metre of middle extent (0.4).
+    scale_min, scale_max : float
+        Clip of the scale (1/8 and 0.36: 0.78 m to 2.25 m tall).
+    mass_kg : float
+        Total body mass at ``scale_at_ref``, split over the links as in the reference (64 kg).
+    mass_scaling : {"fixed", "cubic"}
+        "fixed": the same mass at every scale (reference: pybullet's globalScaling does not
+        scale mass).  "cubic": mass ∝ scale³ relative to ``scale_at_ref`` (a body of constant
+        density, one reading of the paper's "we scale the agent's size").
+    upper_arms : bool
+        Keep the two upper-arm links (reference and the paper's 9-link count: yes).
+    motors : {"reference", "passive"}
+        "reference": chest roll/yaw and the shoulders stay locked by velocity motors and chest
+        flexion has a weak position spring, as in the authors' code; "passive": every joint
+        moves freely under its limits, damping and friction.
+    lateral_friction : float
+        Friction coefficient of every agent link (1.0).
+    restitution : float
+        Agent restitution (paper e_human = 0).
+    """
+
+    scale_at_ref: float = 0.22
+    scale_ref_extent_m: float = 0.60
+    scale_slope_per_m: float = 0.4
+    scale_min: float = 0.125
+    scale_max: float = 0.36
+    mass_kg: float = 64.0
+    mass_scaling: Literal["fixed", "cubic"] = "fixed"
+    upper_arms: bool = True
+    motors: Literal["reference", "passive"] = "reference"
+    lateral_friction: float = 1.0
+    restitution: float = 0.0
+
+
+@dataclass(frozen=True)
+class SittingSettings:
+    """Functional pose imagination: the sitting trials (method sheet §5, paper §III-B).
+
+    Attributes
+    ----------
+    yaw_count : int
+        Object yaws per stable pose (18: Δγ = π/9).
+    position_count : int
+        Drop positions along +x per yaw (3: 0, L_sit, 2·L_sit).
+    sit_offset_fraction : float
+        L_sit as a fraction of the smallest OBB extent (0.1).
+    drop_height_m : float
+        The agent's base is released this far above the object's top (15 cm, not scaled).
+    steps : int
+        Steps per trial (reference 500; the paper gives none).
+    time_step_s : float
+        Physics step (1/240 s).
+    gravity_mps2 : float
+        Gravity magnitude (10).
+    solver_iterations : int
+        Constraint solver iterations (pybullet default 50).
+    object_dynamic : bool
+        The object may move under the agent (reference: yes).
+    object_lateral_friction : float
+        Object friction in the trials (1.0).
+    early_stop : bool
+        End a trial once the agent has settled, or has clearly fallen to the floor (fast mode).
+    settle_window_steps : int
+        Early stop: the trial counts as settled when the agent's base, the object and the joints
+        weighed by the joint score stayed below the tolerances below for this many steps.
+    settle_base_speed_mps, settle_joint_speed_rad_s : float
+        Speed tolerances of that test (linear speeds; angular speeds and joint rates).
+    fallen_pelvis_height_m : float
+        Early stop: the trial has failed once the agent's base (hip level) is below this height,
+        the agent touches the floor and no thigh touches the object.
+    skip_low_poses : bool
+        Skip stable poses whose top is below ``AffordanceSettings.H_min``: no thigh contact can
+        then lie inside the sitting-height window, so N = 0 there by construction.
+    prune_poses : bool
+        Skip stable poses that cannot beat the candidate's N·H̄ even if every remaining trial
+        were a correct sitting at the pose's top height (exact: the verdict cannot change).
+    """
+
+    yaw_count: int = 18
+    position_count: int = 3
+    sit_offset_fraction: float = 0.1
+    drop_height_m: float = 0.15
+    steps: int = 500
+    time_step_s: float = 1.0 / 240.0
+    gravity_mps2: float = 10.0
+    solver_iterations: int = 50
+    object_dynamic: bool = True
+    object_lateral_friction: float = 1.0
+    early_stop: bool = False
+    settle_window_steps: int = 48
+    settle_base_speed_mps: float = 0.01
+    settle_joint_speed_rad_s: float = 0.05
+    fallen_pelvis_height_m: float = 0.1
+    skip_low_poses: bool = False
+    prune_poses: bool = False
+
+
+@dataclass(frozen=True)
+class AffordanceSettings:
+    """The sitting affordance model: scores and the correct-sitting test (sheet §6, paper §III-C).
+
+    Joint vectors follow the agent's 18-joint order (``agent.JOINT_NAMES``); index 0 is the
+    fixed root joint.
+
+    Attributes
+    ----------
+    joint_weights : tuple of 18 floats
+        w_J of the joint score J.
+    joint_threefold_lo, joint_threefold_hi : tuple of 18 floats
+        w_J triples where θ_res − θ_key falls outside [lo, hi] (±inf: never).
+    link_weights : tuple of 4 floats
+        w_L for pelvis, chest, right thigh, left thigh.
+    link_threefold : float
+        w_L triples where a link term 1 − z_res·z_key exceeds this (1 − cos π/4).
+    link_reference : {"key_configuration", "reference"}
+        Reference directions of the link score.  "key_configuration" (paper): the link axes of
+        the agent in C_key facing +x (thigh 15° below horizontal).  "reference": the code's fixed
+        world directions (pelvis up, chest 30° reclined, thigh exactly horizontal).
+    J_thr, L_thr : float
+        Correct sitting needs J < J_thr and L < L_thr (2.0 and 0.5).
+    H_min_m, H_max_m : float
+        Sitting height window, absolute world height of the thigh contacts (0.1 m, 1.3 m).
+    P_thr : int
+        At least this many contact points (5).
+    contact_rule : {"paper", "reference"}
+        "paper": (P_H + P_C)·P_LT·P_RT > 0 and P_H + P_C + P_LT + P_RT ≥ P_thr (back support
+        required).  "reference": both thighs touch and P ≥ P_thr with the upper arms counted in P
+        (the code's effective rule: no back contact needed).
+    """
+
+    joint_weights: tuple[float, ...] = (
+        0.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.5, 0.8, 0.5, 0.5, 0.8, 0.5,
+    )
+    joint_threefold_lo: tuple[float, ...] = (
+        -math.inf, -math.pi / 4, -math.inf, -math.pi / 6, -math.inf, -math.inf,
+        -math.inf, -math.inf, -math.inf, -math.inf, -math.inf, -math.inf,
+        -math.pi / 6, -math.pi / 4, -math.pi / 6, -math.pi / 6, -math.pi / 4, -math.pi / 6,
+    )
+    joint_threefold_hi: tuple[float, ...] = (
+        math.inf, math.pi / 4, math.inf, math.pi / 6, math.inf, math.inf,
+        math.inf, math.inf, math.inf, math.inf, math.inf, math.inf,
+        math.pi / 6, math.pi / 3, math.pi / 3, math.pi / 6, math.pi / 3, math.pi / 3,
+    )
+    link_weights: tuple[float, ...] = (1.0, 1.0, 0.5, 0.5)
+    link_threefold: float = 1.0 - math.cos(math.pi / 4)
+    link_reference: Literal["key_configuration", "reference"] = "key_configuration"
+    J_thr: float = 2.0
+    L_thr: float = 0.5
+    H_min_m: float = 0.1
+    H_max_m: float = 1.3
+    P_thr: int = 5
+    contact_rule: Literal["paper", "reference"] = "paper"
+
+
+@dataclass(frozen=True)
+class DecisionSettings:
+    """Candidate pose, sitting quality and the chair decision (sheet §6.5-6.6, paper eq. 7).
+
+    Attributes
+    ----------
+    candidate_height_mean : {"all_trials", "correct_trials"}
+        H̄ used to rank stable poses by N·H̄: over the 54 trials (paper; a trial without thigh
+        contacts counts 0) or over the correct sittings (reference).
+    quality : {"paper", "reference"}
+        S_cand = N·H̄²/(J̄·L̄) over the correct sittings (paper), or Σ 1/(J·L) (reference).
+    rule : {"paper", "reference"}
+        "paper": chair iff ((S > S_thr) or (N ≥ N_thr)) and (S > s_thr·N).
+        "reference": chair iff N ≥ 1.
+    S_thr : float
+        m²/rad (5).
+    N_thr : int
+        (4).
+    s_thr : float
+        m²/rad per correct sitting (0.1).
+    """
+
+    candidate_height_mean: Literal["all_trials", "correct_trials"] = "all_trials"
+    quality: Literal["paper", "reference"] = "paper"
+    rule: Literal["paper", "reference"] = "paper"
+    S_thr: float = 5.0
+    N_thr: int = 4
+    s_thr: float = 0.1
+
+
+_SECTIONS = ("preprocess", "stability", "agent", "sitting", "affordance", "decision")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """All settings of one run.
+
+    Attributes
+    ----------
+    engine : {"pybullet", "mujoco"}
+        Physics engine (see ``chair_imagination.physics``).
+    seed : int
+        Seed of every random choice (decomposition, optional gravity noise).
+    workers : int
+        Processes for the sitting trials of one object (1: in-process).  Results do not
+        depend on it.
+    preset_name : str
+        Name of the preset these settings started from (recorded in outputs; in dicts and TOML
+        files it is the key ``preset``, which selects the starting point when read back).
+    """
+
+    engine: Literal["pybullet", "mujoco"] = "pybullet"
+    seed: int = 0
+    workers: int = 1
+    preset_name: str = "paper"
+    preprocess: PreprocessSettings = field(default_factory=PreprocessSettings)
+    stability: StabilitySettings = field(default_factory=StabilitySettings)
+    agent: AgentSettings = field(default_factory=AgentSettings)
+    sitting: SittingSettings = field(default_factory=SittingSettings)
+    affordance: AffordanceSettings = field(default_factory=AffordanceSettings)
+    decision: DecisionSettings = field(default_factory=DecisionSettings)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def preset(cls, name: str) -> "Settings":
+        """Named starting points.
+
+        ``"paper"``
+            The paper's protocol and values (the default ``Settings()``; see
+            ``StabilitySettings.equivalence`` for the one place where its measured improvement
+            is the default).
+        ``"reference"``
+            The authors' code's effective behaviour: 15×15 grid, 1200 drop steps, angle metric,
+            its equivalence test, zero effective restitution, gravity noise, its contact rule,
+            quality and decision rule.
+        ``"fast"``
+            The paper's protocol with the measured shortcuts on (early stop of drops and trials,
+            Euler-symmetry folding, low-pose skipping and exact pose pruning).
+        ``"ci"``
+            The fast mode with a coarse drop grid (π/4) and decomposition, for quick tests;
+            not for results.
+        """
+        base = cls()
+        if name == "paper":
+            return base
+        if name == "reference":
+            return base.replace(
+                preset_name="reference",
+                stability=dict(
+                    grid_step_rad=2 * math.pi / 15, max_steps=1200, rotation_metric="angle",
+                    equivalence="reference", restitution=0.0, gravity_noise_mps2=0.5,
+                ),
+                affordance=dict(contact_rule="reference", link_reference="reference"),
+                decision=dict(candidate_height_mean="correct_trials", quality="reference",
+                              rule="reference"),
+            )
+        if name == "fast":
+            return base.replace(
+                preset_name="fast",
+                stability=dict(early_stop=True, fold_euler_symmetry=True),
+                sitting=dict(early_stop=True, skip_low_poses=True, prune_poses=True),
+            )
+        if name == "ci":
+            return cls.preset("fast").replace(
+                preset_name="ci",
+                preprocess=dict(vhacd_resolution=50_000),
+                stability=dict(grid_step_rad=math.pi / 4),
+            )
+        raise SettingsError(f"unknown preset {name!r} (choose paper, reference, fast or ci)")
+
+    def replace(self, **changes: Any) -> "Settings":
+        """A copy with top-level fields or whole/partial sections replaced.
+
+        Sections may be given as dicts of the fields to change, e.g.
+        ``s.replace(decision={"S_thr": 4.0}, workers=2)``.
+        """
+        kwargs: dict[str, Any] = {}
+        for key, value in changes.items():
+            if key in _SECTIONS:
+                current = getattr(self, key)
+                if isinstance(value, dict):
+                    value = _section_from_dict(type(current), value, base=current, where=key)
+                elif not isinstance(value, type(current)):
+                    raise SettingsError(f"section {key!r} must be a dict or {type(current).__name__}")
+                kwargs[key] = value
+            elif key in {f.name for f in fields(self)}:
+                kwargs[key] = _coerce(key, value, _hints(type(self))[key])
+            else:
+                raise SettingsError(f"unknown setting {key!r}")
+        return dataclasses.replace(self, **kwargs)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], base: str | None = None) -> "Settings":
+        """Settings from a (possibly partial) nested dict.
+
+        A ``preset`` key, if present, selects the starting point (else ``base``, else the
+        paper); the other keys override it.
+        """
+        data = dict(data)
+        name = data.pop("preset", None) or base
+        start = cls.preset(str(name)) if name else cls()
+        return start.replace(**data)
+
+    @classmethod
+    def from_toml(cls, path: str | Path, base: str | None = None) -> "Settings":
+        """Read a (possibly partial) settings file.  Raises ``SettingsError`` naming the file."""
+        path = Path(path)
+        try:
+            with path.open("rb") as fh:
+                data = tomllib.load(fh)
+        except FileNotFoundError:
+            raise SettingsError(f"{path}: settings file not found") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise SettingsError(f"{path}: not a valid TOML file ({exc})") from None
+        try:
+            return cls.from_dict(data, base=base)
+        except SettingsError as exc:
+            raise SettingsError(f"{path}: {exc}") from None
+
+    # ------------------------------------------------------------------ output
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (JSON-friendly: infinities become the strings "inf"/"-inf")."""
+        d = dataclasses.asdict(self)
+        d = {"preset": d.pop("preset_name"), **d}
+        return _jsonable(d)
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """TOML text of all values; written to ``path`` when given."""
+        text = tomli_w.dumps(self.to_dict())
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+
+# ---------------------------------------------------------------------- helpers
+def _hints(cls: type) -> dict[str, Any]:
+    return get_type_hints(cls)
+
+
+def _section_from_dict(cls: type, data: dict[str, Any], *, base: Any, where: str) -> Any:
+    hints = _hints(cls)
+    kwargs = {}
+    for key, value in data.items():
+        if key not in hints:
+            raise SettingsError(f"unknown setting {where}.{key}")
+        kwargs[key] = _coerce(f"{where}.{key}", value, hints[key])
+    return dataclasses.replace(base, **kwargs)
+
+
+def _coerce(name: str, value: Any, hint: Any) -> Any:
+    origin = get_origin(hint)
+    if origin is Literal:
+        choices = get_args(hint)
+        if value not in choices:
+            raise SettingsError(f"{name} must be one of {', '.join(map(repr, choices))}, not {value!r}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise SettingsError(f"{name} must be a list of numbers")
+        return tuple(_to_float(name, v) for v in value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise SettingsError(f"{name} must be true or false, not {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SettingsError(f"{name} must be an integer, not {value!r}")
+        return value
+    if hint is float:
+        return _to_float(name, value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise SettingsError(f"{name} must be a string, not {value!r}")
+        return value
+    return value
+
+
+def _to_float(name: str, value: Any) -> float:
+    if isinstance(value, str) and value in ("inf", "-inf", "+inf"):
+        return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SettingsError(f"{name} must be a number, not {value!r}")
+    return float(value)
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and math.isinf(obj):
+        return "inf" if obj > 0 else "-inf"
+    return obj

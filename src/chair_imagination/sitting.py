@@ -1,0 +1,326 @@
+"""Functional pose imagination: the sitting trials (paper §III-B, method sheet §5).
+
+For each stable pose (roll α_s, pitch β_s, COM height z_s) the object is turned to each of 18
+yaws (R = Rz(γ)·R(α_s, β_s, 0)) with its OBB centre on the world z axis and its COM at z_s, and
+the agent, in the pre-sitting configuration C_pre and facing +x, is dropped with its base 15 cm
+above the object's top at x = 0, L_sit and 2·L_sit: 54 trials.  Each trial runs in a freshly
+reset world, so its result depends on nothing but its own inputs (any order, any worker count).
+
+This module runs trials and returns raw records (:class:`SittingTrial`); scoring is in
+``affordance``.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from . import affordance
+from . import agent as agent_mod
+from .settings import Settings, SittingSettings
+from .stability import R_from_euler, StablePose
+
+__all__ = ["SittingTrial", "TrialSpec", "PoseOutcome", "trial_placement", "run_trial", "TrialRunner",
+           "top_height_m", "trial_specs", "imagine_functional_poses"]
+
+_CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH,
+                     agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Which trial: stable pose index, yaw index (γ = k·2π/yaw_count), drop position index."""
+
+    pose_index: int
+    yaw_index: int
+    position_index: int
+
+
+@dataclass(frozen=True)
+class SittingTrial:
+    """Raw outcome of one sitting trial (world frame, metres, radians).
+
+    Attributes
+    ----------
+    spec : TrialSpec
+    yaw_rad : float
+        Object yaw of the trial.
+    joint_positions : (18,) float
+        θ_res.
+    scored_axes : (4, 3) float
+        World directions of the pelvis y, chest y and both thigh x axes.
+    contact_counts : tuple of 6 ints
+        Agent–object contact points of head, chest, right thigh, left thigh, left and right upper arm.
+    thigh_contact_z_m : (float, float)
+        Mean height of the right and left thigh's contact points (NaN where none).
+    base_position_m : (3,) float
+        The agent's base at the end.
+    steps : int
+        Steps simulated.
+    end : str
+        "steps" (ran the full length), "settled" or "fallen" (early stop).
+    """
+
+    spec: TrialSpec
+    yaw_rad: float
+    joint_positions: np.ndarray
+    scored_axes: np.ndarray
+    contact_counts: tuple
+    thigh_contact_z_m: tuple
+    base_position_m: np.ndarray
+    steps: int
+    end: str
+
+
+def yaw_of(yaw_index: int, s: SittingSettings) -> float:
+    return 2.0 * math.pi * yaw_index / s.yaw_count
+
+
+def top_height_m(obj, R_world_obb: np.ndarray, com_height_m: float) -> float:
+    """Height of the object's highest hull point when its COM is at ``com_height_m``."""
+    pts = (obj.hull_points_obb() - obj.com_obb_m) @ np.asarray(R_world_obb).T
+    return float(com_height_m + pts[:, 2].max())
+
+
+def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
+    """Object orientation and COM position, and the agent's base position, of one trial.
+
+    Returns
+    -------
+    R_world_obb : (3, 3) float
+    com_position_m : (3,) float
+        The OBB centre lies on the world z axis; the COM at the pose's resting height.
+    agent_base_m : (3,) float
+        (position_index·L_sit, 0, top + drop_height).
+    """
+    roll, pitch = pose.roll_pitch
+    gamma = yaw_of(spec.yaw_index, s)
+    R = R_from_euler(roll, pitch, gamma)
+    com_xy = (R @ obj.com_obb_m)[:2]
+    com = np.array([com_xy[0], com_xy[1], pose.com_height_m])
+    top = top_height_m(obj, R, pose.com_height_m)
+    l_sit = s.sit_offset_fraction * float(np.min(obj.extents_m))
+    base = np.array([spec.position_index * l_sit, 0.0, top + s.drop_height_m])
+    return R, com, base
+
+
+_BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
+
+
+def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Settings,
+              recorder=None) -> SittingTrial:
+    """Run one sitting trial in ``world`` (reset here) and return its raw record.
+
+    ``recorder``, if given, is called as ``recorder(world, object_id, agent_id, step)`` after
+    every step (used to render animations).
+
+    Early stop (``sitting.early_stop``): the trial ends once the pelvis, the object and every
+    joint that the joint score weighs have been still for ``settle_window_steps``, or once the
+    agent lies on the floor (pelvis below ``fallen_pelvis_height_m``, touching the ground, no
+    thigh on the object), from where no correct sitting can follow.  Unweighted joints (neck,
+    shoulders) may swing on for long after the body is at rest and are not waited for.
+    """
+    s = settings.sitting
+    s_agent = settings.agent
+    watched = np.flatnonzero(np.asarray(settings.affordance.joint_weights) > 0)
+    R, com, base = trial_placement(obj, pose, spec, s)
+    world.reset(time_step_s=s.time_step_s, gravity_mps2=s.gravity_mps2, solver_iterations=s.solver_iterations)
+    world.add_ground(lateral_friction=1.0)
+    body = world.add_object(obj, com_position_m=com, R_world_obb=R, restitution=0.0,
+                            lateral_friction=s.object_lateral_friction, fixed=not s.object_dynamic)
+    who = world.add_agent(agent, base_position_m=base, base_quaternion_xyzw=_BASE_QUAT,
+                          joint_positions=agent_mod.C_PRE, motors=s_agent.motors)
+    if recorder is not None:
+        recorder(world, body, who, 0)
+    end = "steps"
+    calm = 0
+    steps = 0
+    check = 4
+    for steps in range(1, int(s.steps) + 1):
+        world.step()
+        if recorder is not None:
+            recorder(world, body, who, steps)
+        if not s.early_stop or steps % check:
+            continue
+        base_pos = world.agent_base_position(who)
+        if base_pos[2] < s.fallen_pelvis_height_m and world.touches_ground(who):
+            c = world.contacts(who, body)
+            if c.count(agent_mod.RIGHT_THIGH) == 0 and c.count(agent_mod.LEFT_THIGH) == 0:
+                end = "fallen"
+                break
+        v_agent, _ = world.velocity(who)
+        v_obj, w_obj = world.velocity(body)
+        qd = world.joint_velocities(who)
+        quiet = (np.linalg.norm(v_agent) < s.settle_base_speed_mps
+                 and np.linalg.norm(v_obj) < s.settle_base_speed_mps
+                 and np.linalg.norm(w_obj) < s.settle_joint_speed_rad_s
+                 and np.all(np.abs(qd[watched]) < s.settle_joint_speed_rad_s))
+        calm = calm + check if quiet else 0
+        if calm >= s.settle_window_steps:
+            end = "settled"
+            break
+    q = world.joint_positions(who)
+    _, rot = world.link_frames(who)
+    axes = np.stack([rot[link][:, axis] for link, axis in agent_mod.SCORED_LINKS])
+    contacts = world.contacts(who, body)
+    counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
+    thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
+                    for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
+    return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
+                        contact_counts=counts, thigh_contact_z_m=thigh_z,
+                        base_position_m=world.agent_base_position(who), steps=steps, end=end)
+
+
+# ---------------------------------------------------------------------- running many trials
+_WORKER: dict = {}
+
+
+def _worker_init(obj, poses, agent, settings: Settings) -> None:
+    from .physics import make_world
+
+    _WORKER.clear()
+    _WORKER.update(world=make_world(settings.engine), obj=obj, poses=poses, agent=agent, settings=settings)
+
+
+def _worker_run(spec: TrialSpec) -> SittingTrial:
+    w = _WORKER
+    return run_trial(w["world"], w["obj"], w["poses"][spec.pose_index], w["agent"], spec, w["settings"])
+
+
+class TrialRunner:
+    """Runs batches of trials of one object, in this process or in a pool of processes.
+
+    Each process owns one physics world (one client).  Results are returned in the order of the
+    specs and do not depend on the number of workers.
+    """
+
+    def __init__(self, obj, poses, agent, settings: Settings, workers: int | None = None):
+        self.workers = max(1, int(settings.workers if workers is None else workers))
+        self._args = (obj, poses, agent, settings)
+        self._pool = None
+        if self.workers == 1:
+            _worker_init(*self._args)
+            self._local = dict(_WORKER)
+            _WORKER.clear()
+
+    def run(self, specs: list[TrialSpec]) -> list[SittingTrial]:
+        if self.workers == 1:
+            w = self._local
+            return [run_trial(w["world"], w["obj"], w["poses"][sp.pose_index], w["agent"], sp, w["settings"])
+                    for sp in specs]
+        if self._pool is None:
+            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context(method),
+                                             initializer=_worker_init, initargs=self._args)
+        chunk = max(1, len(specs) // (4 * self.workers))
+        return list(self._pool.map(_worker_run, specs, chunksize=chunk))
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+        if self.workers == 1 and self._local.get("world") is not None:
+            self._local["world"].close()
+            self._local = {}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def trial_specs(pose_index: int, s: SittingSettings) -> list[TrialSpec]:
+    """The yaw_count × position_count trials of one pose, yaw-major."""
+    return [TrialSpec(pose_index, k, j) for k in range(s.yaw_count) for j in range(s.position_count)]
+
+
+
+# ---------------------------------------------------------------------- the stage
+#: Thigh contacts can sit slightly above the object's top (contact margins, rounding): bound slack.
+_TOP_SLACK_M = 0.02
+
+
+@dataclass(frozen=True)
+class PoseOutcome:
+    """The sitting stage's result for one stable pose.
+
+    Attributes
+    ----------
+    index : int
+        Index of the stable pose.
+    status : str
+        "evaluated"; "skipped_low" (top below H_min: no correct sitting possible); "pruned"
+        (could not beat the candidate even if every trial were correct).
+    top_height_m : float
+        Height of the object's top in this pose.
+    score : PoseScore or None
+        None unless evaluated.
+    trials, trial_scores : tuples
+        Raw records and their scores (empty unless evaluated).
+    best_trial : int or None
+        Index into ``trials`` of the correct sitting with the highest 1/(J·L).
+    """
+
+    index: int
+    status: str
+    top_height_m: float
+    score: affordance.PoseScore | None = None
+    trials: tuple = ()
+    trial_scores: tuple = ()
+    best_trial: int | None = None
+
+
+def _bound(top_m: float, n_trials: int) -> float:
+    """Upper bound of N·H̄ for a pose whose top is at ``top_m``: H ≤ top (+ slack), N ≤ n_trials."""
+    return n_trials * (top_m + _TOP_SLACK_M)
+
+
+def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: TrialRunner,
+                             progress=None) -> list[PoseOutcome]:
+    """Run and score the sitting trials of every stable pose (with the configured shortcuts).
+
+    Poses are visited in discovery order, or, when ``prune_poses`` is on, by decreasing upper
+    bound of N·H̄; a pose is skipped only when that bound is strictly below the best N·H̄ found,
+    so the candidate, N_cand and S_cand are exactly those of the full protocol.  Decisions are
+    taken between whole poses, so results do not depend on the number of workers.
+    """
+    s = settings.sitting
+    a = settings.affordance
+    q_key = agent_mod.C_KEY
+    axes_ref = agent_mod.link_reference_axes(a.link_reference)
+    n_trials = s.yaw_count * s.position_count
+    tops = [top_height_m(obj, p.R_world_obb, p.com_height_m) for p in poses]
+    order = list(range(len(poses)))
+    if s.prune_poses:
+        order.sort(key=lambda k: -_bound(tops[k], n_trials))
+    outcomes: list[PoseOutcome | None] = [None] * len(poses)
+    best_val = 0.0
+    height_mean = settings.decision.candidate_height_mean
+    for done, k in enumerate(order):
+        if progress:
+            progress("sitting trials (stable poses)", done, len(order))
+        if s.skip_low_poses and tops[k] + _TOP_SLACK_M <= a.H_min_m:
+            outcomes[k] = PoseOutcome(k, "skipped_low", tops[k])
+            continue
+        if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
+            outcomes[k] = PoseOutcome(k, "pruned", tops[k])
+            continue
+        trials = runner.run(trial_specs(k, s))
+        scores = [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
+                                         t.thigh_contact_z_m, a, q_key, axes_ref) for t in trials]
+        ps = affordance.pose_score(scores)
+        best = None
+        for i, sc in enumerate(scores):
+            if sc.correct and (best is None or sc.J * sc.L < scores[best].J * scores[best].L):
+                best = i
+        outcomes[k] = PoseOutcome(k, "evaluated", tops[k], ps, tuple(trials), tuple(scores), best)
+        best_val = max(best_val, affordance.ranking_value(ps, height_mean))
+    if progress:
+        progress("sitting trials (stable poses)", len(order), len(order))
+    return outcomes  # type: ignore[return-value]

@@ -1,0 +1,135 @@
+"""The verdict: decision, functional pose in the input mesh's own frame, and the evidence.
+
+World frame of every pose reported: z up, the floor at z = 0, and, for the functional pose, the
+orientation in which the agent sat best: **a person sitting on the object faces +x**.
+
+A mesh point maps to the world as ``x_world_m = R · (f · x_file) + t`` where ``R`` is
+``rotation_world_from_mesh``, ``t`` is ``translation_world_from_mesh_m`` and ``f`` the unit
+factor (``units`` × ``scale``) applied when loading.  ``up_in_mesh_frame`` is the world +z axis
+expressed in the file's coordinates (the third row of ``R``): the ground truth the paper scores.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Pose", "StablePoseReport", "Verdict", "pose_in_mesh_frame"]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A pose of the whole input mesh in the world (see module docstring)."""
+
+    rotation_world_from_mesh: list
+    translation_world_from_mesh_m: list
+    up_in_mesh_frame: list
+    com_height_m: float
+
+
+@dataclass(frozen=True)
+class StablePoseReport:
+    """One stable pose and what the sitting trials found on it."""
+
+    rotation_world_from_mesh: list
+    up_in_mesh_frame: list
+    com_height_m: float
+    top_height_m: float
+    n_drops: int
+    status: str
+    correct_sittings: int | None
+    n_trials: int
+    mean_sitting_height_m: float | None
+    mean_joint_score: float | None
+    mean_link_score: float | None
+    sitting_quality: float | None
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Result of :func:`chair_imagination.imagine`; ``to_json()`` is the ``classify --json`` output.
+
+    ``sitting_quality`` is S_cand (0 when no pose had a correct sitting) and ``correct_sittings``
+    N_cand.  ``functional_pose`` is set only when the object is judged a chair;
+    ``candidate_pose_index`` names the best stable pose in every case (the best attempt).
+    """
+
+    file: str
+    is_chair: bool
+    sitting_quality: float
+    correct_sittings: int
+    functional_pose: Pose | None
+    candidate_pose_index: int | None
+    best_trial: dict | None
+    stable_poses: list
+    object: dict
+    agent: dict
+    trials: dict
+    timings_s: dict
+    settings: dict
+    versions: dict
+    seed: int
+    warnings: list = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _clean(asdict(self))
+
+    def to_json(self, **kwargs) -> str:
+        return json.dumps(self.to_dict(), **kwargs)
+
+    def summary(self) -> str:
+        """A few human-readable lines."""
+        lines = [f"{self.file}: {'CHAIR' if self.is_chair else 'not a chair'}",
+                 f"  sitting quality S = {self.sitting_quality:.3g}, correct sittings N = {self.correct_sittings}"
+                 f" (of {self.trials.get('per_pose', 0)} trials in the best pose)",
+                 f"  stable poses: {len(self.stable_poses)}"]
+        if self.functional_pose is not None:
+            up = ", ".join(f"{u:+.3f}" for u in self.functional_pose.up_in_mesh_frame)
+            lines.append(f"  functional pose: up = ({up}) in the mesh frame, COM at "
+                         f"{self.functional_pose.com_height_m:.3f} m; a sitter faces +x")
+        elif self.candidate_pose_index is not None:
+            lines.append(f"  best attempt: stable pose {self.candidate_pose_index}")
+        t = self.timings_s
+        lines.append(f"  time: {t.get('total', 0):.2f} s (preprocess {t.get('preprocess', 0):.2f}, "
+                     f"stable {t.get('stable', 0):.2f}, functional {t.get('functional', 0):.2f})")
+        lines.extend(f"  warning: {w}" for w in self.warnings)
+        return "\n".join(lines)
+
+
+def pose_in_mesh_frame(R_world_obb: np.ndarray, com_height_m: float, obj) -> Pose:
+    """Express a world pose of the OBB frame as a pose of the input mesh.
+
+    The object is placed with its OBB centre on the world z axis and its COM at ``com_height_m``.
+    """
+    R_world_mesh = np.asarray(R_world_obb) @ obj.R_obb_from_mesh
+    Rc = np.asarray(R_world_obb) @ obj.com_obb_m
+    t = np.asarray(R_world_obb) @ obj.t_obb_from_mesh_m + np.array([0.0, 0.0, com_height_m - Rc[2]])
+    up = R_world_mesh[2] / np.linalg.norm(R_world_mesh[2])
+    return Pose(rotation_world_from_mesh=_r(R_world_mesh), translation_world_from_mesh_m=_r(t),
+                up_in_mesh_frame=_r(up), com_height_m=round(float(com_height_m), 6))
+
+
+def _r(a, digits: int = 9) -> list:
+    return np.round(np.asarray(a, float), digits).tolist()
+
+
+def _clean(obj):
+    """JSON-safe: NaN/inf -> None, numpy scalars -> Python."""
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return None if (math.isnan(v) or math.isinf(v)) else v
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    return obj

@@ -1,0 +1,126 @@
+"""The sitting affordance model against hand-computed values (no simulation)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from chair_imagination import affordance as aff
+from chair_imagination.agent import C_KEY, link_reference_axes
+from chair_imagination.settings import AffordanceSettings, DecisionSettings
+
+S = AffordanceSettings()
+
+
+def test_joint_score_zero_at_key():
+    assert aff.joint_score(C_KEY, C_KEY, S.joint_weights, S.joint_threefold_lo, S.joint_threefold_hi) == 0.0
+
+
+def test_joint_score_weights_and_threefold():
+    q = C_KEY.copy()
+    q[3] += 0.1            # chest_rotz: weight 1.0, inside ±π/6 -> 0.1
+    q[13] += 0.5           # right hip_rotz: weight 0.8, inside [-π/4, π/3] -> 0.4
+    q[14] += -0.6          # right knee: weight 0.5, below -π/6 -> tripled: 3*0.5*0.6 = 0.9
+    q[6] += 1.0            # left shoulder: weight 0 -> nothing
+    J = aff.joint_score(q, C_KEY, S.joint_weights, S.joint_threefold_lo, S.joint_threefold_hi)
+    assert J == pytest.approx(0.1 + 0.4 + 0.9)
+
+
+def test_joint_score_chest_locked_at_presit_value():
+    # chest_rotz stays at C_pre's π/10 when motor-locked: |π/10 - π/6| = π/15 with weight 1.
+    q = C_KEY.copy()
+    q[3] = math.pi / 10
+    J = aff.joint_score(q, C_KEY, S.joint_weights, S.joint_threefold_lo, S.joint_threefold_hi)
+    assert J == pytest.approx(math.pi / 15)
+
+
+def test_link_score():
+    ref = link_reference_axes("reference")
+    assert aff.link_score(ref, ref, S.link_weights, S.link_threefold) == pytest.approx(0.0)
+    res = ref.copy()
+    tilt = math.radians(30)  # pelvis tilted 30°: 1 - cos 30° = 0.1340, weight 1
+    res[0] = [math.sin(tilt), 0.0, math.cos(tilt)]
+    # right thigh vertical: 1 - 0 = 1 > 0.2929 -> weight 0.5 tripled
+    res[2] = [1.0, 0.0, 0.0]
+    L = aff.link_score(res, ref, S.link_weights, S.link_threefold)
+    assert L == pytest.approx((1 - math.cos(tilt)) + 3 * 0.5 * 1.0)
+
+
+def test_key_configuration_references_match_method_sheet():
+    key = link_reference_axes("key_configuration")
+    ref = link_reference_axes("reference")
+    # In C_key the thighs point 15° below horizontal: score 1 - cos 15° = 0.034 vs the code's.
+    assert 1 - key[2] @ ref[2] == pytest.approx(1 - math.cos(math.radians(15)), abs=1e-9)
+    np.testing.assert_allclose(key[1], [-0.5, 0.0, math.sqrt(3) / 2], atol=1e-9)
+    np.testing.assert_allclose(key[0], [0.0, 0.0, 1.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("counts, rule, ok", [
+    ((0, 2, 2, 2, 0, 0), "paper", True),     # chest + both thighs, 6 points
+    ((0, 0, 3, 3, 0, 0), "paper", False),    # no back contact
+    ((1, 0, 1, 1, 0, 0), "paper", False),    # only 3 points
+    ((0, 0, 3, 3, 0, 0), "reference", True),  # the code does not need the back
+    ((0, 0, 1, 1, 2, 1), "reference", True),  # arms count in the total
+    ((0, 0, 1, 1, 2, 1), "paper", False),
+    ((5, 5, 0, 4, 0, 0), "paper", False),    # one thigh only
+])
+def test_contacts(counts, rule, ok):
+    assert aff.contacts_ok(counts, rule, 5) is ok
+
+
+def test_sitting_height():
+    assert aff.sitting_height(0.40, 0.44) == pytest.approx(0.42)
+    assert aff.sitting_height(float("nan"), 0.44) == pytest.approx(0.44)
+    assert aff.sitting_height(float("nan"), float("nan")) == 0.0
+
+
+def _trial(J, L, H, correct):
+    return aff.TrialScore(J=J, L=L, H_m=H, contacts=(0, 3, 2, 2, 0, 0), correct=correct)
+
+
+def test_pose_score_and_quality():
+    trials = [_trial(0.5, 0.1, 0.45, True), _trial(1.0, 0.2, 0.41, True), _trial(3.0, 0.9, 0.2, False)]
+    p = aff.pose_score(trials)
+    assert p.N == 2 and p.n_trials == 3
+    assert p.H_mean_correct_m == pytest.approx(0.43)
+    assert p.H_mean_all_m == pytest.approx((0.45 + 0.41 + 0.2) / 3)
+    assert p.J_mean == pytest.approx(0.75) and p.L_mean == pytest.approx(0.15)
+    # paper: N H̄² / (J̄ L̄) = 2 * 0.43² / (0.75 * 0.15)
+    assert aff.sitting_quality(p, "paper") == pytest.approx(2 * 0.43 ** 2 / (0.75 * 0.15))
+    # reference: Σ 1/(J L) = 1/0.05 + 1/0.2
+    assert aff.sitting_quality(p, "reference") == pytest.approx(20.0 + 5.0)
+    assert aff.sitting_quality(None) == 0.0
+
+
+def test_candidate_is_largest_N_times_H_and_ties_keep_first():
+    a = aff.pose_score([_trial(1, 0.2, 0.4, True)] * 3 + [_trial(5, 1, 0.0, False)])  # N=3
+    b = aff.pose_score([_trial(1, 0.2, 0.6, True)] * 2 + [_trial(5, 1, 0.0, False)] * 2)  # N=2
+    none = aff.pose_score([_trial(5, 1, 0.3, False)])
+    # correct-trial means: a 3*0.4 = 1.2, b 2*0.6 = 1.2 -> tie, keep the first
+    assert aff.select_candidate([none, a, b], "correct_trials") == 1
+    # all-trial means: a 3*(1.2/4) = 0.9, b 2*(1.2/4) = 0.6
+    assert aff.select_candidate([none, a, b], "all_trials") == 1
+    assert aff.select_candidate([none, b, a], "all_trials") == 2
+    assert aff.select_candidate([none, None]) is None
+
+
+@pytest.mark.parametrize("S, N, rule, chair", [
+    (6.0, 1, "paper", True),     # S > S_thr and S > 0.1 N
+    (4.0, 4, "paper", True),     # N >= N_thr and S > 0.4
+    (4.0, 3, "paper", False),    # neither S > 5 nor N >= 4
+    (0.3, 4, "paper", False),    # N >= 4 but S <= 0.1 N = 0.4
+    (0.0, 0, "paper", False),
+    (0.01, 1, "reference", True),
+    (0.0, 0, "reference", False),
+])
+def test_decision(S, N, rule, chair):
+    assert aff.decide(S, N, DecisionSettings(rule=rule)) is chair
+
+
+def test_score_trial_correct_sitting():
+    ref = link_reference_axes("key_configuration")
+    q = C_KEY.copy()
+    t = aff.score_trial(q, ref, (0, 2, 3, 3, 0, 0), (0.45, 0.46), S, C_KEY, ref)
+    assert t.correct and t.J == 0 and t.L == pytest.approx(0) and t.H_m == pytest.approx(0.455)
+    too_low = aff.score_trial(q, ref, (0, 2, 3, 3, 0, 0), (0.05, 0.05), S, C_KEY, ref)
+    assert not too_low.correct
