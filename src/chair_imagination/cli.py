@@ -138,6 +138,34 @@ def _stage_printer():
 
 
 @app.command()
+def evaluate(
+    dataset: Path = typer.Argument(..., help="Folder holding labels.csv (file, label[, category, up_x, up_y, up_z])."),
+    out: Path = typer.Option(..., "--out", help="Output folder (resumable: rerun into it to continue)."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Objects evaluated in parallel."),
+    settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
+    preset: Optional[str] = typer.Option(None, "--preset", help="paper (default), fast, reference or ci."),
+    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
+    seed: Optional[int] = typer.Option(None, "--seed"),
+    timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
+    limit: Optional[int] = typer.Option(None, "--limit", help="Only the first N objects."),
+):
+    """Classify every object of a labelled set and report accuracy and functional-pose metrics."""
+    _reserve_stdout()
+    from .evaluate import evaluate as run_evaluation
+    from .mesh import InputError
+    from .report import summary_text
+    from .settings import SettingsError
+
+    try:
+        s = load_settings(settings_file, preset, engine, None, seed)
+        metrics = run_evaluation(dataset, out, s, workers=workers, timeout_s=timeout, progress=True, limit=limit)
+    except (InputError, SettingsError) as exc:
+        raise _fail(str(exc))
+    sys.stdout.write(summary_text(metrics) + "\n")
+    sys.stdout.write(f"results: {out}/results.jsonl, metrics: {out}/metrics.json, report: {out}/report.html\n")
+
+
+@app.command()
 def synth(
     out: Path = typer.Argument(..., help="Output folder (meshes/ and labels.csv)."),
     n: int = typer.Option(200, "--n", min=1, help="Number of objects."),

@@ -1,0 +1,371 @@
+"""Evaluate the method on a labelled set: resumable, crash-contained, parallel.
+
+Dataset: a folder with ``labels.csv`` (columns ``file``, ``label`` = chair | non_chair, and
+optionally ``category``, ``seat_kind``, ``up_x, up_y, up_z``; ``file`` relative to the folder
+or absolute).
+
+Output folder::
+
+    results.jsonl   one line per object: the classify --json object + label, category, up_true
+                    (an object that failed has "error"); append-only, flushed line by line
+    run.json        settings and versions of the run (a rerun must use the same settings)
+    metrics.json    compute_metrics() of all lines
+    trials/         per-object trial scores (.npz) for ``calibrate``
+    pr_curve.png, per_category.png, report.html
+
+A rerun into the same folder skips the objects already there and never duplicates a line; a
+half-written last line (a killed run) is dropped and redone.  Each object runs in its own forked
+process with a time limit, so a crash (even in the physics engine's C code) or a hang costs only
+that object.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import os
+import time
+import traceback
+from dataclasses import dataclass
+from multiprocessing.connection import wait
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from .mesh import InputError
+from .metrics import compute_metrics
+from .settings import Settings
+
+__all__ = ["DatasetRow", "read_labels", "evaluate", "read_results", "ResultStore", "LocalExecutor",
+           "evaluate_one"]
+
+
+@dataclass(frozen=True)
+class DatasetRow:
+    """One labelled object: ``file`` as written in labels.csv, ``path`` resolved."""
+
+    file: str
+    path: str
+    label: str
+    category: str = ""
+    seat_kind: str = ""
+    up_true: tuple | None = None
+
+
+def read_labels(dataset: str | os.PathLike) -> list[DatasetRow]:
+    """Rows of ``DATASET/labels.csv`` (or of a labels CSV given directly)."""
+    d = Path(dataset)
+    csv_path = d / "labels.csv" if d.is_dir() else d
+    if not csv_path.exists():
+        raise InputError(f"{dataset}: no labels.csv found")
+    base = csv_path.parent
+    rows = []
+    with csv_path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        missing = {"file", "label"} - set(reader.fieldnames or [])
+        if missing:
+            raise InputError(f"{csv_path}: missing column(s) {', '.join(sorted(missing))}")
+        for i, r in enumerate(reader, start=2):
+            label = (r.get("label") or "").strip()
+            if label not in ("chair", "non_chair"):
+                raise InputError(f"{csv_path}:{i}: label must be chair or non_chair, not {label!r}")
+            f = (r.get("file") or "").strip()
+            path = f if os.path.isabs(f) else str(base / f)
+            up = None
+            if all((r.get(k) or "").strip() for k in ("up_x", "up_y", "up_z")):
+                try:
+                    up = tuple(float(r[k]) for k in ("up_x", "up_y", "up_z"))
+                except ValueError:
+                    raise InputError(f"{csv_path}:{i}: up_x/up_y/up_z must be numbers") from None
+            rows.append(DatasetRow(f, path, label, (r.get("category") or "").strip(),
+                                   (r.get("seat_kind") or "").strip(), up))
+    files = [r.file for r in rows]
+    if len(set(files)) != len(files):
+        raise InputError(f"{csv_path}: duplicate file entries")
+    return rows
+
+
+# ---------------------------------------------------------------------- one object
+def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = None) -> dict:
+    """Classify one labelled object and return its result line (never raises for bad input)."""
+    from .pipeline import imagine
+
+    base = {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
+            "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None}
+    t0 = time.perf_counter()
+    try:
+        im = imagine(row.path, settings, name=row.path, keep=trials_dir is not None)
+    except InputError as exc:
+        return {**base, "error": str(exc), "error_kind": "input", "timings_s": {"total": time.perf_counter() - t0}}
+    except Exception as exc:  # noqa: BLE001 - one object's failure is recorded, the run goes on
+        tb = traceback.format_exc(limit=3).strip().splitlines()[-1]
+        return {**base, "error": f"{row.path}: internal error: {type(exc).__name__}: {exc}", "error_kind": "internal",
+                "error_detail": tb, "timings_s": {"total": time.perf_counter() - t0}}
+    if trials_dir is not None:
+        save_trials(im, Path(trials_dir) / (_safe_id(row.file) + ".npz"))
+        verdict = im.verdict
+    else:
+        verdict = im
+    out = verdict.to_dict()
+    out.update(base)
+    return out
+
+
+def save_trials(im, path: Path) -> None:
+    """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
+    pose_idx, q, axes, counts, thigh_z = [], [], [], [], []
+    for o in im.outcomes:
+        for t in o.trials:
+            pose_idx.append(o.index)
+            q.append(t.joint_positions)
+            axes.append(t.scored_axes)
+            counts.append(t.contact_counts)
+            thigh_z.append(t.thigh_contact_z_m)
+    status = np.array([o.status for o in im.outcomes])
+    tops = np.array([o.top_height_m for o in im.outcomes])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, pose_index=np.array(pose_idx, int), joint_positions=np.array(q).reshape(-1, 18),
+                        scored_axes=np.array(axes).reshape(-1, 4, 3), contact_counts=np.array(counts).reshape(-1, 6),
+                        thigh_z=np.array(thigh_z).reshape(-1, 2), pose_status=status, top_height_m=tops,
+                        n_poses=len(im.outcomes))
+    os.replace(tmp, path)
+
+
+def _safe_id(file: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in file)
+
+
+# ---------------------------------------------------------------------- results on disk
+class ResultStore:
+    """Append-only ``results.jsonl`` that survives being killed at any moment."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.rows: dict[str, dict] = {}
+        self._recover()
+
+    def _recover(self) -> None:
+        if not self.path.exists():
+            return
+        raw = self.path.read_bytes()
+        good, dirty = [], False
+        for line in raw.split(b"\n"):
+            if not line.strip():
+                continue
+            try:
+                row = json.loads(line)
+                key = row["file"]
+            except (ValueError, KeyError, TypeError):
+                dirty = True  # a half-written line from a killed run: redo that object
+                continue
+            if key in self.rows:
+                dirty = True
+                continue
+            self.rows[key] = row
+            good.append(line)
+        if dirty or (raw and not raw.endswith(b"\n")):
+            tmp = self.path.with_suffix(".jsonl.tmp")
+            tmp.write_bytes(b"".join(l + b"\n" for l in good))
+            os.replace(tmp, self.path)
+
+    def __contains__(self, file: str) -> bool:
+        return file in self.rows
+
+    def add(self, row: dict) -> None:
+        if row["file"] in self.rows:
+            return
+        line = json.dumps(row, allow_nan=False, default=_json_default)
+        with self.path.open("a") as fh:
+            fh.write(line + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        self.rows[row["file"]] = json.loads(line)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def read_results(out_dir: str | os.PathLike) -> list[dict]:
+    return list(ResultStore(Path(out_dir) / "results.jsonl").rows.values())
+
+
+# ---------------------------------------------------------------------- executors
+class LocalExecutor:
+    """Runs tasks in forked processes, at most ``workers`` at a time, each with a time limit.
+
+    One process per object: a crash or hang is contained to that object and a fresh process
+    takes the next one.  Yields (task, result) in completion order.
+    """
+
+    def __init__(self, workers: int = 1, timeout_s: float = 1800.0):
+        self.workers = max(1, int(workers))
+        self.timeout_s = float(timeout_s)
+        self.ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods()
+                                               else "spawn")
+
+    def map(self, fn: Callable, tasks: Iterable, on_error: Callable) -> Iterator:
+        pending = list(tasks)[::-1]
+        running: dict = {}  # reader connection -> (task, process, started)
+        while pending or running:
+            while pending and len(running) < self.workers:
+                task = pending.pop()
+                recv, send = self.ctx.Pipe(duplex=False)
+                # Not a daemon: the object's own stages may fork (isolated decomposition, trials).
+                proc = self.ctx.Process(target=_child, args=(fn, task, send), daemon=False)
+                proc.start()
+                send.close()
+                running[recv] = (task, proc, time.monotonic())
+            ready = wait(list(running) + [p.sentinel for _, p, _ in running.values()], timeout=1.0)
+            now = time.monotonic()
+            for conn in list(running):
+                task, proc, started = running[conn]
+                result = None
+                if conn in ready or proc.sentinel in ready:
+                    try:
+                        if conn.poll():
+                            result = conn.recv()
+                    except (EOFError, OSError):
+                        result = None
+                    if result is None:
+                        proc.join(5)
+                        code = proc.exitcode
+                        result = on_error(task, f"worker died (exit code {code})" if code else "worker exited without a result")
+                elif now - started > self.timeout_s:
+                    proc.kill()
+                    result = on_error(task, f"timed out after {self.timeout_s:.0f} s")
+                else:
+                    continue
+                conn.close()
+                proc.join(5)
+                if proc.is_alive():
+                    proc.kill()
+                del running[conn]
+                yield task, result
+
+
+def _die_with_parent() -> None:
+    """Linux: have the kernel kill this worker if the evaluating process dies (e.g. SIGKILL)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except Exception:  # not Linux: orphans finish their one object and exit
+        pass
+
+
+def _child(fn, task, send) -> None:
+    _die_with_parent()
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)  # C libraries print: keep the parent's terminal clean
+        send.send(fn(task))
+    except BaseException as exc:  # noqa: BLE001
+        try:
+            send.send({"__error__": f"{type(exc).__name__}: {exc}"})
+        except Exception:
+            pass
+    finally:
+        send.close()
+
+
+# ---------------------------------------------------------------------- the run
+def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: Settings | None = None, *,
+             workers: int = 1, timeout_s: float = 1800.0, executor=None, save_trial_scores: bool = True,
+             progress: bool = False, limit: int | None = None) -> dict:
+    """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics."""
+    s = settings or Settings()
+    rows = read_labels(dataset)
+    if limit is not None:
+        rows = rows[:limit]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_run(out, s)
+    store = ResultStore(out / "results.jsonl")
+    todo = [r for r in rows if r.file not in store]
+    trials_dir = str(out / "trials") if save_trial_scores else None
+    # Parallelism is across objects here; each object runs its trials in its own process.
+    s_obj = s.replace(workers=1)
+    ex = executor or LocalExecutor(workers=workers, timeout_s=timeout_s)
+
+    def run(row: DatasetRow) -> dict:
+        return evaluate_one(row, s_obj, trials_dir)
+
+    def failed(row: DatasetRow, why: str) -> dict:
+        return {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
+                "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None,
+                "error": f"{row.path}: {why}", "error_kind": "crash"}
+
+    bar = _progress(len(rows), len(rows) - len(todo)) if progress else None
+    try:
+        for row, result in ex.map(run, todo, failed):
+            if isinstance(result, dict) and "__error__" in result:
+                result = failed(row, result["__error__"])
+            store.add(result)
+            if bar:
+                bar.advance(row, result)
+    finally:
+        if bar:
+            bar.close()
+    wanted = {r.file for r in rows}
+    results = [store.rows[f] for f in (r.file for r in rows) if f in store.rows and f in wanted]
+    metrics = compute_metrics(results)
+    metrics["settings_preset"] = s.preset_name
+    metrics["engine"] = s.engine
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    try:
+        from .report import write_report
+
+        write_report(results, metrics, out)
+    except Exception as exc:  # noqa: BLE001 - plots must never lose the results
+        (out / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+    return metrics
+
+
+def _check_run(out: Path, s: Settings) -> None:
+    from .pipeline import versions
+
+    meta = out / "run.json"
+    mine = {"settings": s.replace(workers=1).to_dict(), "versions": versions(s.engine)}
+    if meta.exists():
+        try:
+            theirs = json.loads(meta.read_text())
+        except ValueError:
+            theirs = None
+        if theirs and theirs.get("settings") != mine["settings"]:
+            raise InputError(f"{out}: holds results of other settings; evaluate into a new --out folder")
+        return
+    tmp = meta.with_suffix(".tmp")
+    tmp.write_text(json.dumps(mine, indent=1))
+    os.replace(tmp, meta)
+
+
+class _progress:
+    """A rich progress bar on stderr (silent when stderr is not a terminal)."""
+
+    def __init__(self, total: int, done: int):
+        import sys
+
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self.console = Console(file=sys.stderr)
+        self.p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                          TimeRemainingColumn(), console=self.console, disable=not sys.stderr.isatty())
+        self.p.start()
+        self.task = self.p.add_task("evaluating", total=total, completed=done)
+
+    def advance(self, row, result) -> None:
+        verdict = "error" if result.get("error") else ("chair" if result.get("is_chair") else "not chair")
+        self.p.update(self.task, advance=1, description=f"{Path(row.file).name[:28]:28s} {verdict:9s}")
+
+    def close(self) -> None:
+        self.p.stop()

@@ -1,0 +1,110 @@
+"""Evaluation metrics over a labelled set (pure functions over result rows; scikit-learn).
+
+A *result row* is a ``classify --json`` object plus ``label`` ("chair"/"non_chair"),
+``category`` and, where known, ``up_true`` (the ground-truth up vector in the mesh frame).  Rows
+with an ``error`` count as non-chair verdicts with sitting quality 0 (a careful user gets no
+chair out of them) and are also reported separately.
+
+Functional-pose scoring follows the paper (§IV): a pose is right iff 1 − v_pred·v_true ≤ 0.01;
+a false positive is a non-chair called chair; a false negative is a chair called non-chair or
+given a wrong functional pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+
+import numpy as np
+
+__all__ = ["POSE_TOLERANCE", "pose_correct", "compute_metrics"]
+
+#: The paper's functional-pose criterion: 1 − v_pred·v_true ≤ 0.01 (about 8.1°).
+POSE_TOLERANCE = 0.01
+
+
+def pose_correct(up_pred, up_true, tol: float = POSE_TOLERANCE) -> bool:
+    """Whether a predicted up vector (mesh frame) matches the ground truth by the paper's rule."""
+    if up_pred is None or up_true is None:
+        return False
+    a = np.asarray(up_pred, float)
+    b = np.asarray(up_true, float)
+    a = a / np.linalg.norm(a)
+    b = b / np.linalg.norm(b)
+    return bool(1.0 - float(a @ b) <= tol)
+
+
+def compute_metrics(rows: list[dict]) -> dict:
+    """All metrics of an evaluation run (see module docstring).
+
+    Returns a JSON-ready dict: counts, accuracy, precision, recall, F1, average precision,
+    confusion matrix, per-category accuracy, functional-pose precision/recall, time statistics.
+    """
+    from sklearn.metrics import (accuracy_score, average_precision_score, confusion_matrix,
+                                 f1_score, precision_recall_curve, precision_score, recall_score)
+
+    rows = [r for r in rows if r.get("label") in ("chair", "non_chair")]
+    n = len(rows)
+    out: dict = {"n_objects": n, "n_errors": sum(1 for r in rows if r.get("error"))}
+    if n == 0:
+        return out
+    y_true = np.array([r["label"] == "chair" for r in rows])
+    y_pred = np.array([bool(r.get("is_chair")) and not r.get("error") for r in rows])
+    score = np.array([float(r.get("sitting_quality") or 0.0) if not r.get("error") else 0.0 for r in rows])
+
+    out.update({
+        "n_chairs": int(y_true.sum()), "n_non_chairs": int((~y_true).sum()),
+        "accuracy": float(accuracy_score(y_true, y_pred)),
+        "precision": float(precision_score(y_true, y_pred, zero_division=0)),
+        "recall": float(recall_score(y_true, y_pred, zero_division=0)),
+        "f1": float(f1_score(y_true, y_pred, zero_division=0)),
+        "confusion": {"labels": ["non_chair", "chair"],
+                      "matrix": confusion_matrix(y_true, y_pred, labels=[False, True]).tolist()},
+    })
+    if 0 < y_true.sum() < n:
+        out["average_precision"] = float(average_precision_score(y_true, score))
+        p, r, thr = precision_recall_curve(y_true, score)
+        out["pr_curve"] = {"precision": p.tolist(), "recall": r.tolist(), "thresholds": thr.tolist()}
+    else:
+        out["average_precision"] = None
+
+    # Functional pose, the paper's way (only rows whose ground-truth up vector is known count).
+    tp = fp = fn = 0
+    wrong_pose = []
+    for r, t, pr in zip(rows, y_true, y_pred):
+        if t and r.get("up_true") is None:
+            continue
+        if pr and not t:
+            fp += 1
+        elif t and pr:
+            fpose = r.get("functional_pose") or {}
+            if pose_correct(fpose.get("up_in_mesh_frame"), r["up_true"]):
+                tp += 1
+            else:
+                fn += 1
+                wrong_pose.append(r["file"])
+        elif t and not pr:
+            fn += 1
+    out["pose"] = {"true_positives": tp, "false_positives": fp, "false_negatives": fn,
+                   "precision": tp / (tp + fp) if tp + fp else None,
+                   "recall": tp / (tp + fn) if tp + fn else None,
+                   "wrong_pose": wrong_pose}
+
+    by_cat: dict = defaultdict(lambda: {"n": 0, "correct": 0, "called_chair": 0, "label": None})
+    for r, t, pr in zip(rows, y_true, y_pred):
+        c = by_cat[r.get("category") or "?"]
+        c["n"] += 1
+        c["correct"] += int(t == pr)
+        c["called_chair"] += int(pr)
+        c["label"] = r["label"] if c["label"] in (None, r["label"]) else "mixed"
+    out["by_category"] = {k: {**v, "accuracy": v["correct"] / v["n"]} for k, v in sorted(by_cat.items())}
+    out["misclassified"] = [{"file": r["file"], "label": r["label"], "category": r.get("category"),
+                             "is_chair": bool(pr), "sitting_quality": s, "error": r.get("error")}
+                            for r, t, pr, s in zip(rows, y_true, y_pred, score) if t != pr]
+
+    times = np.array([float((r.get("timings_s") or {}).get("total", math.nan)) for r in rows])
+    times = times[np.isfinite(times)]
+    if len(times):
+        out["time_s"] = {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
+                         "mean": float(times.mean()), "max": float(times.max()), "sum": float(times.sum())}
+    return out
