@@ -148,6 +148,7 @@ def evaluate(
     seed: Optional[int] = typer.Option(None, "--seed"),
     timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
     limit: Optional[int] = typer.Option(None, "--limit", help="Only the first N objects."),
+    render: bool = typer.Option(False, "--render", help="Render every object into OUT/renders/ (for the report)."),
 ):
     """Classify every object of a labelled set and report accuracy and functional-pose metrics."""
     _reserve_stdout()
@@ -158,7 +159,8 @@ def evaluate(
 
     try:
         s = load_settings(settings_file, preset, engine, None, seed)
-        metrics = run_evaluation(dataset, out, s, workers=workers, timeout_s=timeout, progress=True, limit=limit)
+        metrics = run_evaluation(dataset, out, s, workers=workers, timeout_s=timeout, progress=True, limit=limit,
+                                 render=render)
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))
     sys.stdout.write(summary_text(metrics) + "\n")

@@ -11,6 +11,7 @@ Output folder::
     run.json        settings and versions of the run (a rerun must use the same settings)
     metrics.json    compute_metrics() of all lines
     trials/         per-object trial scores (.npz) for ``calibrate``
+    renders/<id>/   per-object renders (with ``render=True``)
     pr_curve.png, per_category.png, report.html
 
 A rerun into the same folder skips the objects already there and never duplicates a line; a
@@ -88,29 +89,50 @@ def read_labels(dataset: str | os.PathLike) -> list[DatasetRow]:
 
 
 # ---------------------------------------------------------------------- one object
-def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = None) -> dict:
-    """Classify one labelled object and return its result line (never raises for bad input)."""
+def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = None,
+                 render_dir: str | None = None) -> dict:
+    """Classify one labelled object and return its result line (never raises for bad input).
+
+    With ``trials_dir``, the per-trial scores go to ``trials_dir/<id>.npz``; with ``render_dir``,
+    the renders of :func:`chair_imagination.render.render_imagination` go to
+    ``render_dir/<id>/`` and the line lists them under ``renders``.
+    """
     from .pipeline import imagine
 
     base = {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
             "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None}
     t0 = time.perf_counter()
     try:
-        im = imagine(row.path, settings, name=row.path, keep=trials_dir is not None)
+        im = imagine(row.path, settings, name=row.path, keep=trials_dir is not None or render_dir is not None)
     except InputError as exc:
         return {**base, "error": str(exc), "error_kind": "input", "timings_s": {"total": time.perf_counter() - t0}}
     except Exception as exc:  # noqa: BLE001 - one object's failure is recorded, the run goes on
         tb = traceback.format_exc(limit=3).strip().splitlines()[-1]
         return {**base, "error": f"{row.path}: internal error: {type(exc).__name__}: {exc}", "error_kind": "internal",
                 "error_detail": tb, "timings_s": {"total": time.perf_counter() - t0}}
-    if trials_dir is not None:
-        save_trials(im, Path(trials_dir) / (_safe_id(row.file) + ".npz"))
+    renders = None
+    if trials_dir is not None or render_dir is not None:
+        if trials_dir is not None:
+            save_trials(im, Path(trials_dir) / (_safe_id(row.file) + ".npz"))
+        if render_dir is not None:
+            renders = _render(im, Path(render_dir) / _safe_id(row.file))
         verdict = im.verdict
     else:
         verdict = im
     out = verdict.to_dict()
     out.update(base)
+    if renders is not None:
+        out["renders"] = renders
     return out
+
+
+def _render(im, folder: Path) -> list[str] | dict:
+    try:
+        from .render import render_imagination
+
+        return [str(p) for p in render_imagination(im, folder)]
+    except Exception as exc:  # noqa: BLE001 - a failed render never costs the verdict
+        return {"error": f"{type(exc).__name__}: {exc}"}
 
 
 def save_trials(im, path: Path) -> None:
@@ -280,7 +302,7 @@ def _child(fn, task, send) -> None:
 # ---------------------------------------------------------------------- the run
 def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: Settings | None = None, *,
              workers: int = 1, timeout_s: float = 1800.0, executor=None, save_trial_scores: bool = True,
-             progress: bool = False, limit: int | None = None) -> dict:
+             render: bool = False, progress: bool = False, limit: int | None = None) -> dict:
     """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics."""
     s = settings or Settings()
     rows = read_labels(dataset)
@@ -292,12 +314,13 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
     store = ResultStore(out / "results.jsonl")
     todo = [r for r in rows if r.file not in store]
     trials_dir = str(out / "trials") if save_trial_scores else None
+    render_dir = str(out / "renders") if render else None
     # Parallelism is across objects here; each object runs its trials in its own process.
     s_obj = s.replace(workers=1)
     ex = executor or LocalExecutor(workers=workers, timeout_s=timeout_s)
 
     def run(row: DatasetRow) -> dict:
-        return evaluate_one(row, s_obj, trials_dir)
+        return evaluate_one(row, s_obj, trials_dir, render_dir)
 
     def failed(row: DatasetRow, why: str) -> dict:
         return {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
