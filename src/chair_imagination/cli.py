@@ -168,6 +168,34 @@ def evaluate(
 
 
 @app.command()
+def calibrate(
+    trainset: Path = typer.Argument(..., help="Training set folder holding labels.csv."),
+    out: Path = typer.Option(..., "--out", help="Settings file to write (TOML)."),
+    workers: int = typer.Option(1, "--workers", min=1),
+    settings_file: Optional[Path] = typer.Option(None, "--settings", help="Base settings (TOML)."),
+    preset: Optional[str] = typer.Option(None, "--preset", help="Base preset."),
+    engine: Optional[Engine] = typer.Option(None, "--engine"),
+    work: Optional[Path] = typer.Option(None, "--work", help="Folder for the training simulation (resumable)."),
+):
+    """Tune the sitting-model and decision thresholds on a labelled training set."""
+    _reserve_stdout()
+    from .calibrate import calibrate as run_calibration
+    from .mesh import InputError
+    from .settings import SettingsError
+
+    try:
+        base = load_settings(settings_file, preset, engine, None, None)
+        report = run_calibration(trainset, out, base, work_dir=work, workers=workers, progress=True)
+    except (InputError, SettingsError) as exc:
+        raise _fail(str(exc))
+    p = report["params"]
+    sys.stdout.write(
+        f"training objects right: {report['right_before']} -> {report['right_after']} of {report['n_objects']}\n"
+        + "thresholds: " + ", ".join(f"{k}={v:g}" for k, v in p.items()) + "\n"
+        + f"wrote {out}\n")
+
+
+@app.command()
 def synth(
     out: Path = typer.Argument(..., help="Output folder (meshes/ and labels.csv)."),
     n: int = typer.Option(200, "--n", min=1, help="Number of objects."),
