@@ -121,6 +121,7 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
         verdict = im
     out = verdict.to_dict()
     out.update(base)
+    out["peak_rss_mib"] = _peak_rss_mib()
     if renders is not None:
         out["renders"] = renders
     return out
@@ -133,6 +134,16 @@ def _render(im, folder: Path) -> list[str] | dict:
         return [str(p) for p in render_imagination(im, folder)]
     except Exception as exc:  # noqa: BLE001 - a failed render never costs the verdict
         return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def _peak_rss_mib() -> float | None:
+    """Peak resident memory of this (worker) process so far, MiB."""
+    try:
+        import resource
+
+        return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)  # KiB on Linux
+    except Exception:  # pragma: no cover - not on every platform
+        return None
 
 
 def save_trials(im, path: Path) -> None:

@@ -288,6 +288,13 @@ class SittingSettings:
     prune_poses : bool
         Skip stable poses that cannot beat the candidate's N·H̄ even if every remaining trial
         were a correct sitting at the pose's top height (exact: the verdict cannot change).
+    fold_symmetric_yaws : bool
+        Where the object's collision hulls, in a stable pose, are symmetric under a reflection
+        across a vertical plane or a rotation about the vertical that maps the yaw grid onto
+        itself, run one trial of each group of twin yaws and give the twins its scores (the
+        agent and the scores are left-right symmetric).  Fast mode; agreement measured.
+    symmetry_tolerance_m : float
+        Hull vertices must lie within this distance of the mirrored/rotated hulls.
     """
 
     yaw_count: int = 18
@@ -307,6 +314,8 @@ class SittingSettings:
     fallen_pelvis_height_m: float = 0.1
     skip_low_poses: bool = False
     prune_poses: bool = False
+    fold_symmetric_yaws: bool = False
+    symmetry_tolerance_m: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -444,7 +453,7 @@ class Settings:
             quality and decision rule.
         ``"fast"``
             The paper's protocol with the measured shortcuts on (early stop of drops and trials,
-            Euler-symmetry folding, low-pose skipping and exact pose pruning).
+            Euler-symmetry folding, low-pose skipping, exact pose pruning, 20 solver iterations).
         ``"ci"``
             The fast mode with a coarse drop grid (π/4) and decomposition, for quick tests;
             not for results.
@@ -466,8 +475,8 @@ class Settings:
         if name == "fast":
             return base.replace(
                 preset_name="fast",
-                stability=dict(early_stop=True, fold_euler_symmetry=True),
-                sitting=dict(early_stop=True, skip_low_poses=True, prune_poses=True),
+                stability=dict(early_stop=True, fold_euler_symmetry=True, solver_iterations=20),
+                sitting=dict(early_stop=True, skip_low_poses=True, prune_poses=True, solver_iterations=20),
             )
         if name == "ci":
             return cls.preset("fast").replace(

@@ -64,6 +64,8 @@ class SittingTrial:
         Steps simulated.
     end : str
         "steps" (ran the full length), "settled" or "fallen" (early stop).
+    twin_of : int or None
+        Yaw index of the simulated trial whose record this is (symmetric-yaw folding), if any.
     """
 
     spec: TrialSpec
@@ -75,6 +77,7 @@ class SittingTrial:
     base_position_m: np.ndarray
     steps: int
     end: str
+    twin_of: int | None = None
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -276,6 +279,30 @@ class PoseOutcome:
     best_trial: int | None = None
 
 
+def _run_pose(obj, pose: StablePose, k: int, s: SittingSettings, runner: TrialRunner) -> list[SittingTrial]:
+    """All trials of pose ``k``; with yaw folding, twins get the record of their representative."""
+    specs = trial_specs(k, s)
+    if not s.fold_symmetric_yaws:
+        return runner.run(specs)
+    from dataclasses import replace
+
+    from .symmetry import yaw_classes
+
+    roll, pitch = pose.roll_pitch
+    reps = yaw_classes([v for v, _ in obj.hulls], R_from_euler(roll, pitch, 0.0), s.yaw_count,
+                       s.symmetry_tolerance_m)
+    run = [sp for sp in specs if reps[sp.yaw_index] == sp.yaw_index]
+    done = {(t.spec.yaw_index, t.spec.position_index): t for t in runner.run(run)}
+    out = []
+    for sp in specs:
+        rep = reps[sp.yaw_index]
+        t = done[(rep, sp.position_index)]
+        if rep != sp.yaw_index:
+            t = replace(t, spec=sp, yaw_rad=yaw_of(sp.yaw_index, s), twin_of=rep)
+        out.append(t)
+    return out
+
+
 def _bound(top_m: float, n_trials: int) -> float:
     """Upper bound of N·H̄ for a pose whose top is at ``top_m``: H ≤ top (+ slack), N ≤ n_trials."""
     return n_trials * (top_m + _TOP_SLACK_M)
@@ -311,7 +338,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
-        trials = runner.run(trial_specs(k, s))
+        trials = _run_pose(obj, poses[k], k, s, runner)
         scores = [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
                                          t.thigh_contact_z_m, a, q_key, axes_ref) for t in trials]
         ps = affordance.pose_score(scores)

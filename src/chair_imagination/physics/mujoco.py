@@ -1,0 +1,829 @@
+"""MuJoCo implementation of :class:`~chair_imagination.physics.World`.
+
+MuJoCo simulates a *compiled* model, so a :class:`MujocoWorld` records what ``add_ground``,
+``add_object`` and ``add_agent`` ask for and compiles the model (through ``mujoco.MjSpec``) the
+first time it is stepped or read.  Compiled models are cached per world, keyed by everything but
+the initial poses (which go into ``qpos``), so the 54 sitting trials of a pose compile once and
+every later ``reset`` costs an ``mj_resetData`` (measured on the dev chair, 12 hulls + agent:
+building and compiling the spec 3.8–11 ms, the same model from XML text 2.6 ms plus writing it,
+a cached reset 0.03–0.05 ms).  Adding a body after the first step recompiles and carries the
+existing bodies' positions and velocities over.
+
+Semantics follow :class:`~chair_imagination.physics.bullet.BulletWorld`:
+
+* **Objects** are one body whose frame is the OBB frame moved to the centre of mass, so the free
+  joint's ``qpos`` is exactly (COM position, R_world_obb); explicit mass and the full inertia
+  tensor (``fullinertia``); one mesh geom per convex hull (MuJoCo collides the convex hull of a
+  mesh).  ``fixed=True`` makes a mocap body (static, but ``set_object_pose`` can still move it).
+* **The agent** is built from ``agent.LINKS``/``agent.JOINTS``: one MuJoCo body per physical
+  link (root, chest, head, upper arms, thighs, calves); the massless helper links of 2- and 3-DOF
+  joints become extra hinges of their child's body (MuJoCo applies a body's hinges in order,
+  like the helper chain).  The root body carries the free joint and is the agent's *base* frame
+  (the 0.1 g ``base`` link is merged into it).  Sizes, masses and inertias come from
+  :class:`~chair_imagination.agent.AgentModel` (inertia at the shape centre, link axes), capsules
+  lie along the link y axis, joints have their limits and damping.  A link without mass and shape
+  (the upper arms when ``upper_arms`` is off) gets no body; its joints read their initial value.
+* **Motors.**  ``"reference"``: the joints of ``agent.LOCKED_JOINTS`` (held in pybullet by its
+  default velocity motors, max 240 N·m: effectively rigid) are *removed* and their initial angle
+  is folded into the body frames (exactly rigid, fewer DOFs and no constraint rows, i.e. faster
+  than stiff equality constraints or actuators; they read their initial value, rate 0).  The
+  sprung joint gets pybullet's ``POSITION_CONTROL`` with force 1.0 as MuJoCo sees it: pybullet's
+  servo (position gain 0.1 per step, velocity gain 1) is a *stiff* servo that saturates at its
+  force limit: it pushes with the full 1 N·m towards 0 as soon as the error exceeds a fraction of
+  a degree.  Here: a position actuator with kp = 120 N·m/rad, kv = 5 N·m·s/rad (its unsaturated
+  pull-back rate ≈ kp/kv = 24 /s, pybullet's 0.1·240 /s), force clipped to ±1 N·m.  Measured
+  without gravity from chest_rotx = 0.3: both engines return at the same 0.2 rad/s
+  (1 N·m / damping 5) and reach 0 after 1.5 s.  ``"passive"``: every joint free, no actuator.
+* **Joint friction.**  pybullet stores the URDF ``<dynamics friction>`` but does not apply it
+  (measured: a hip under a 0.12 N·m gravity torque, friction 0.5, still moves at the damping-
+  limited rate), so by default it is *not* modelled either (``joint_friction=False``); with
+  ``MujocoWorld(joint_friction=True)`` it becomes MuJoCo ``frictionloss``.
+* **Friction.**  Friction is given as effective pair values (pybullet multiplies the two
+  bodies' coefficients; MuJoCo takes the larger unless one geom has priority): object–ground
+  contacts are explicit ``<pair>``s with μ_object·μ_ground; the object has priority over the agent
+  (μ_object·μ_agent), the ground over the agent (μ_ground·μ_agent).  Only sliding friction
+  (condim 3, no rolling/torsional friction), as in pybullet's defaults.  The agent does not
+  collide with itself (pybullet's default without URDF_USE_SELF_COLLISION).
+* **Restitution.**  MuJoCo has no restitution coefficient: its contacts are damped springs,
+  ``solref = (time constant 0.02 s, damping ratio ζ)``.  The analytic damping ratio of a linear
+  spring-damper (e = exp(−ζπ/√(1−ζ²))) is far off for MuJoCo's soft contacts at 240 Hz (ζ = 0.59,
+  meant for e = 0.1, rebounds by 0.22; ζ = 1 still by 0.11), so e → ζ is interpolated in a table
+  *measured* here (:data:`_DAMPRATIO_TABLE`: a box dropped flat at 1–4.5 m/s): e = 0.1 → ζ ≈ 1.07;
+  e = 0 → ζ = 2 (rebound 0.04, static penetration 0.4 mm; pybullet's e = 0 rebounds by
+  0.02–0.04).  Object–ground uses the object's restitution, agent–anything the agent's
+  (AgentSettings.restitution, 0), object–agent their product (pybullet's rule).
+* **Contact counts.**  The affordance model counts contact points (P ≥ 5 with both thighs and
+  the back).  pybullet's persistent manifold keeps up to 4 points per shape pair (a thigh lying
+  on a seat shows 1–4, mean 2.3–2.4 over correct sittings); MuJoCo reports the 2 end points of a
+  capsule's line contact, so a perfect sit scores at most P = 5 and any partial thigh contact
+  fails it (with multi-point convex collision off, 1 point: N = 0 on the upright dev chair
+  m_1f6f0ff568).  Each thigh is therefore modelled as ``thigh_segments`` (default 2) equal
+  capsules whose union is exactly the thigh's capsule: same geometry and dynamics, up to 4 points
+  per line contact as in pybullet.  Upright dev chair, same stable poses, final settings: 1
+  segment N = 10 (2.0 points per thigh), 2 segments N = 13 (3.0), 3 segments N = 12 (3.4);
+  pybullet N = 11–12 there (2.3–2.4) and 12–14 on its own stable poses.
+* **Contact points** of ``contacts``: MuJoCo's contact position is midway between the surfaces;
+  the point on the agent is moved by half the penetration along the normal (pybullet's
+  ``positionOnB``).  Contacts are those found at the start of the last step (as in pybullet).
+* **Friction cone.**  MuJoCo's friction is a soft constraint: with the default pyramidal cone a
+  body loaded in static friction creeps (measured: a seated agent's hips slid on at 0.3 rad/s
+  after 2 s, where pybullet's were still), so seated agents slid off and early stops rarely saw
+  the body settle (upright dev chair: settled 2, fell 7 of 54 trials, pybullet 6 and 3).  The
+  elliptic cone with ``impratio`` 10 (MuJoCo's recommendation for realistic no-slip friction)
+  removes the creep: settled 5–6, fell 2–3, N = 13 (pybullet 12 on the same poses), for +35 %
+  per step (30 → 40 µs); ``MujocoWorld(elliptic_cone=False)`` restores the pyramidal cone.
+* **Numerics.**  ``time_step_s`` → ``timestep``, ``solver_iterations`` → ``iterations`` (Newton
+  solver, which usually converges in a few), semi-implicit Euler (joint damping implicit),
+  gravity along −z.  Everything runs single-threaded in C; ``step(n)``
+  is one ``mj_step(..., nstep=n)`` call.
+* **Determinism.**  Same calls in the same order give bitwise-identical results, in any process
+  and whatever ran before: models are compiled with every body at a canonical pose (the
+  compiler evaluates ``invweight0`` and ``stat.meaninertia`` at ``qpos0``, so compiling at the
+  trial's own pose made a cached model depend, in the last bits, on which trial compiled it:
+  measured, 1 vs 2 workers gave different trials), a reset world (``mj_resetData``) starts from
+  exactly the state of a fresh one, and ``set_object_pose`` also clears the solver's warm start.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import mujoco
+import numpy as np
+
+from . import Contacts, World
+from .. import agent as agent_mod
+
+__all__ = ["MujocoWorld", "mujoco_version", "restitution_to_dampratio"]
+
+#: Contact time constant (s) of every contact (MuJoCo's default; ≥ 2 time steps at 240 Hz).
+CONTACT_TIMECONST_S = 0.02
+#: Friction-to-normal impedance ratio with the elliptic cone (stiff static friction, no creep).
+IMPRATIO = 10.0
+#: Sprung joint servo (see the module docstring): gain, damping, force limit.
+SPRING_KP = 120.0
+SPRING_KV = 5.0
+SPRING_FORCE_NM = 1.0
+
+# Collision bits: dynamic contact iff (contype_a & conaffinity_b) or (contype_b & conaffinity_a).
+# ground–agent and object–agent collide, agent–agent and object–ground do not (the latter are
+# explicit pairs), object–object do.
+_GROUND_BITS = (1, 4)
+_OBJECT_BITS = (2, 6)
+_AGENT_BITS = (4, 3)
+
+
+def mujoco_version() -> str:
+    return str(mujoco.__version__)
+
+
+#: Measured restitution of MuJoCo's soft contact (default solimp, time constant 0.02 s, 240 Hz)
+#: against its damping ratio: a box dropped flat from 0.05, 0.3 and 1 m (impact 1–4.5 m/s), mean
+#: rebound/impact speed.  Lower ratios (stiffer springs) are unstable at this time step.
+_DAMPRATIO_TABLE = ((0.2, 0.546), (0.3, 0.413), (0.5, 0.258), (0.59, 0.216), (0.7, 0.177),
+                    (1.0, 0.110), (1.1, 0.096), (1.5, 0.059), (2.0, 0.037))
+#: Damping ratio used for restitution 0 (the measured rebound is then 0.04; pybullet's
+#: "inelastic" contact rebounds by 0.02–0.04 in the same test).
+INELASTIC_DAMPRATIO = 2.0
+
+
+def restitution_to_dampratio(e: float) -> float:
+    """Contact damping ratio ζ (``solref[1]``) that gives a coefficient of restitution ``e``.
+
+    Interpolated (log e, linear ζ) in :data:`_DAMPRATIO_TABLE`; clipped to the table's range
+    (e ≥ 0.55 → ζ = 0.2), e ≤ 0 → :data:`INELASTIC_DAMPRATIO`.
+    """
+    e = float(e)
+    if e <= 0.0:
+        return INELASTIC_DAMPRATIO
+    z = np.array([t[0] for t in _DAMPRATIO_TABLE])
+    le = np.log([t[1] for t in _DAMPRATIO_TABLE])
+    x = math.log(e)
+    # np.interp needs increasing x: log e decreases along the table.
+    return float(np.interp(x, le[::-1], z[::-1], left=z[-1], right=z[0]))
+
+
+def _set_damping(joint, value: float) -> None:
+    """Linear joint damping (MuJoCo 4 takes a 3-vector of polynomial coefficients, 3.x a scalar)."""
+    try:
+        joint.damping = [value, 0.0, 0.0]
+    except TypeError:
+        joint.damping = value
+
+
+def _multiccd_options(opt) -> None:
+    """Multi-point convex collisions (several contacts per face contact): default since MuJoCo 4
+    (a disable flag), an enable flag before.  One point per pair would make every thigh count
+    as one contact point."""
+    enable = getattr(mujoco.mjtEnableBit, "mjENBL_MULTICCD", None)
+    if enable is not None:
+        opt.enableflags |= int(enable)
+    disable = getattr(mujoco.mjtDisableBit, "mjDSBL_MULTICCD", None)
+    if disable is not None:
+        opt.disableflags &= ~int(disable)
+
+
+# ---------------------------------------------------------------------- small rotations
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, float).reshape(9))
+    return q
+
+
+def _axis_rot(axis, angle: float) -> np.ndarray:
+    """Rotation matrix about a unit axis (Rodrigues)."""
+    a = np.asarray(axis, float)
+    c, s = math.cos(angle), math.sin(angle)
+    x, y, z = a
+    C = 1.0 - c
+    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+
+
+def _combine_inertia(parts):
+    """Mass, COM and inertia about the COM of rigidly joined parts [(m, c (3,), I (3, 3))]."""
+    M = sum(m for m, _, _ in parts)
+    com = sum(m * np.asarray(c, float) for m, c, _ in parts) / M
+    I = np.zeros((3, 3))
+    for m, c, Ic in parts:
+        d = np.asarray(c, float) - com
+        I += Ic + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+    return M, com, I
+
+
+# ---------------------------------------------------------------------- the agent's layout
+def _agent_groups():
+    """Physical links and, for each, the chain of joints from its physical parent.
+
+    Returns a list of (link index in LINKS, parent group index or -1, [joint indices]) in
+    topological order; the root group (the ``root`` link, fixed to ``base``) comes first.
+    """
+    link_index = {spec.name: i for i, spec in enumerate(agent_mod.LINKS)}
+    parent_joint = {j.child: k for k, j in enumerate(agent_mod.JOINTS)}
+
+    def helper(name):
+        spec = agent_mod.LINKS[link_index[name]]
+        return spec.shape == "none" and spec.mass_kg == 0.0
+
+    groups = []
+    group_of_link = {}
+    for k, j in enumerate(agent_mod.JOINTS):
+        child = j.child
+        if helper(child):
+            continue
+        chain = [k]
+        up = j.parent
+        while helper(up):
+            kk = parent_joint[up]
+            chain.insert(0, kk)
+            up = agent_mod.JOINTS[kk].parent
+        if k == 0:
+            parent = -1
+        else:
+            parent = group_of_link[up]
+        for kk in chain[1:]:
+            if any(agent_mod.JOINTS[kk].origin):
+                raise ValueError("helper-joint chains with offsets are not supported")
+        group_of_link[child] = len(groups)
+        groups.append((link_index[child], parent, chain))
+    return groups
+
+
+_GROUPS = _agent_groups()
+
+
+def _agent_key(agent, motors: str, q: np.ndarray, joint_friction: bool):
+    s = agent.settings
+    locked = agent_mod.LOCKED_JOINTS if motors == "reference" else ()
+    return ("agent", float(agent.scale), tuple(float(m) for m in agent.link_masses_kg),
+            bool(s.upper_arms), float(s.lateral_friction), float(s.restitution), motors,
+            tuple(float(q[j]) for j in locked), bool(joint_friction))
+
+
+# ---------------------------------------------------------------------- the world
+class _Layout:
+    """Where each handle's state lives in a compiled model."""
+
+    def __init__(self):
+        self.ground_geom = -1
+        self.objects = {}   # handle -> dict(body, qadr, vadr, mocap)
+        self.agents = {}    # handle -> dict(...)
+
+
+class MujocoWorld(World):
+    """A MuJoCo world (one model and data at a time, compiled lazily)."""
+
+    engine = "mujoco"
+
+    def __init__(self, *, joint_friction: bool = False, thigh_segments: int = 2,
+                 elliptic_cone: bool = True) -> None:
+        self.joint_friction = bool(joint_friction)
+        self.elliptic_cone = bool(elliptic_cone)
+        n = max(1, int(thigh_segments))
+        #: Collision capsules per link (agent link index -> count); the union is the link's capsule.
+        self.capsule_segments = {agent_mod.RIGHT_THIGH: n, agent_mod.LEFT_THIGH: n}
+        self._cache: dict = {}
+        self._opts = dict(time_step_s=1.0 / 240.0, gravity=(0.0, 0.0, -10.0), iterations=50)
+        self._clear()
+
+    def _clear(self) -> None:
+        self._ground = None          # (handle, friction)
+        self._objects: dict = {}     # handle -> request dict
+        self._agents: dict = {}      # handle -> request dict
+        self._order: list = []       # handles in creation order
+        self._next = 0
+        self.model = None
+        self.data = None
+        self._layout = None
+        self._kin_time = None
+
+    # ------------------------------------------------------------------ world
+    def reset(self, *, time_step_s: float, gravity_mps2: float, solver_iterations: int) -> None:
+        self._clear()
+        self._opts = dict(time_step_s=float(time_step_s), gravity=(0.0, 0.0, -float(gravity_mps2)),
+                          iterations=int(solver_iterations))
+
+    def set_gravity(self, gravity_mps2_xyz) -> None:
+        g = tuple(float(x) for x in gravity_mps2_xyz)
+        self._opts["gravity"] = g
+        if self.model is not None:
+            self.model.opt.gravity[:] = g
+
+    def add_ground(self, *, lateral_friction: float = 1.0) -> int:
+        h = self._new_handle()
+        self._ground = (h, float(lateral_friction))
+        self._invalidate()
+        return h
+
+    def add_object(self, obj, *, com_position_m, R_world_obb, restitution: float,
+                   lateral_friction: float, fixed: bool = False) -> int:
+        h = self._new_handle()
+        self._objects[h] = dict(obj=obj, hash=self._object_hash(obj), fixed=bool(fixed),
+                                restitution=float(restitution), friction=float(lateral_friction),
+                                pos=np.array(com_position_m, float), R=np.array(R_world_obb, float))
+        self._invalidate()
+        return h
+
+    def add_agent(self, agent, *, base_position_m, base_quaternion_xyzw, joint_positions,
+                  motors: str = "reference") -> int:
+        if motors not in ("reference", "passive"):
+            raise ValueError(f"unknown motors {motors!r} (reference or passive)")
+        h = self._new_handle()
+        x, y, z, w = (float(v) for v in base_quaternion_xyzw)
+        q = np.array(joint_positions, float)
+        if q.shape != (len(agent_mod.JOINTS),):
+            raise ValueError(f"joint_positions must have {len(agent_mod.JOINTS)} entries")
+        self._agents[h] = dict(agent=agent, motors=motors, q=q,
+                               pos=np.array(base_position_m, float),
+                               quat=np.array([w, x, y, z]) / math.sqrt(w * w + x * x + y * y + z * z))
+        self._invalidate()
+        return h
+
+    def set_object_pose(self, body: int, *, com_position_m, R_world_obb) -> None:
+        req = self._objects[body]
+        pos = np.array(com_position_m, float)
+        R = np.array(R_world_obb, float)
+        if self.data is None:
+            req["pos"], req["R"] = pos, R
+            return
+        o = self._layout.objects[body]
+        d = self.data
+        if o["mocap"] >= 0:
+            d.mocap_pos[o["mocap"]] = pos
+            d.mocap_quat[o["mocap"]] = _quat_wxyz(R)
+        else:
+            d.qpos[o["qadr"]:o["qadr"] + 3] = pos
+            d.qpos[o["qadr"] + 3:o["qadr"] + 7] = _quat_wxyz(R)
+            d.qvel[o["vadr"]:o["vadr"] + 6] = 0.0
+        # The solver's warm start is the only other state a step carries over: clear it, so a
+        # teleported drop runs exactly as in a fresh world (drops do not influence one another).
+        d.qacc_warmstart[:] = 0.0
+        self._kin_time = None
+
+    def step(self, n: int = 1) -> None:
+        self._ensure()
+        n = int(n)
+        if n > 0:
+            mujoco.mj_step(self.model, self.data, nstep=n)
+            self._kin_time = None
+
+    # ------------------------------------------------------------------ reads
+    def object_pose(self, body: int):
+        self._ensure()
+        o = self._layout.objects[body]
+        d = self.data
+        if o["mocap"] >= 0:
+            pos = d.mocap_pos[o["mocap"]].copy()
+            quat = d.mocap_quat[o["mocap"]]
+        else:
+            pos = d.qpos[o["qadr"]:o["qadr"] + 3].copy()
+            quat = d.qpos[o["qadr"] + 3:o["qadr"] + 7]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, quat / np.linalg.norm(quat))
+        return pos, R.reshape(3, 3)
+
+    def velocity(self, body: int):
+        self._ensure()
+        rec = self._layout.objects.get(body) or self._layout.agents.get(body)
+        if rec is None:
+            raise KeyError(f"no body {body}")
+        if rec.get("mocap", -1) >= 0:
+            return np.zeros(3), np.zeros(3)
+        d = self.data
+        v = d.qvel[rec["vadr"]:rec["vadr"] + 6]
+        quat = d.qpos[rec["qadr"] + 3:rec["qadr"] + 7]
+        w_world = np.zeros(3)
+        mujoco.mju_rotVecQuat(w_world, v[3:6], quat / np.linalg.norm(quat))  # local -> world
+        return v[:3].copy(), w_world
+
+    def agent_base_position(self, agent: int) -> np.ndarray:
+        self._ensure()
+        a = self._layout.agents[agent]
+        return self.data.qpos[a["qadr"]:a["qadr"] + 3].copy()
+
+    def joint_positions(self, agent: int) -> np.ndarray:
+        self._ensure()
+        a = self._layout.agents[agent]
+        q = a["q_const"].copy()
+        q[a["hinge_joints"]] = self.data.qpos[a["hinge_qadr"]]
+        return q
+
+    def joint_velocities(self, agent: int) -> np.ndarray:
+        self._ensure()
+        a = self._layout.agents[agent]
+        qd = np.zeros(len(agent_mod.JOINTS))
+        qd[a["hinge_joints"]] = self.data.qvel[a["hinge_vadr"]]
+        return qd
+
+    def link_frames(self, agent: int):
+        self._kinematics()
+        a = self._layout.agents[agent]
+        d = self.data
+        q = self.joint_positions(agent)
+        n = len(agent_mod.JOINTS)
+        pos = np.zeros((n, 3))
+        rot = np.zeros((n, 3, 3))
+        k_scale = a["scale"]
+        frames = {}  # group index -> (position, rotation) of its link
+        for gi, (body, parent, chain) in enumerate(a["groups"]):
+            if parent < 0:  # the root: joint 0 (fixed) is the base frame itself
+                frames[gi] = (d.xpos[body].copy(), d.xmat[body].reshape(3, 3).copy())
+                pos[0], rot[0] = frames[gi]
+                continue
+            p_par, R = frames[parent]
+            p = p_par + R @ (np.asarray(agent_mod.JOINTS[chain[0]].origin, float) * k_scale)
+            for j in chain:
+                R = R @ _axis_rot(agent_mod.JOINTS[j].axis, q[j])
+                pos[j], rot[j] = p, R
+            if body >= 0:  # MuJoCo's own frame for the body's link
+                pos[chain[-1]] = d.xpos[body]
+                rot[chain[-1]] = d.xmat[body].reshape(3, 3)
+            frames[gi] = (pos[chain[-1]].copy(), rot[chain[-1]].copy())
+        return pos, rot
+
+    def contacts(self, agent: int, obj: int) -> Contacts:
+        self._ensure()
+        d = self.data
+        ncon = d.ncon
+        if ncon == 0:
+            return Contacts({})
+        a = self._layout.agents[agent]
+        if obj not in self._layout.objects:
+            raise KeyError(f"no object {obj}")
+        con = d.contact
+        geom = con.geom[:ncon]
+        owner = self._geom_owner
+        link = a["geom_link"]
+        g1, g2 = geom[:, 0], geom[:, 1]
+        hit1 = (owner[g1] == agent) & (owner[g2] == obj)
+        hit2 = (owner[g2] == agent) & (owner[g1] == obj)
+        sel = np.nonzero(hit1 | hit2)[0]
+        if sel.size == 0:
+            return Contacts({})
+        posc = con.pos[:ncon][sel]
+        normal = con.frame[:ncon][sel, :3]
+        dist = con.dist[:ncon][sel]
+        # The point on geom 1 is pos - dist/2·n, on geom 2 pos + dist/2·n (n: from 1 to 2).
+        sign = np.where(hit1[sel], -0.5, 0.5)
+        pts = posc + (sign * dist)[:, None] * normal
+        links = np.where(hit1[sel], link[g1[sel]], link[g2[sel]])
+        out = {}
+        for k in np.unique(links):
+            out[int(k)] = pts[links == k]
+        return Contacts(out)
+
+    def touches_ground(self, body: int) -> bool:
+        self._ensure()
+        if self._ground is None:
+            return False
+        d = self.data
+        ncon = d.ncon
+        if ncon == 0:
+            return False
+        geom = d.contact.geom[:ncon]
+        gg = self._layout.ground_geom
+        owner = self._geom_owner
+        return bool(np.any(((geom[:, 0] == gg) & (owner[geom[:, 1]] == body))
+                           | ((geom[:, 1] == gg) & (owner[geom[:, 0]] == body))))
+
+    def close(self) -> None:
+        self._clear()
+        self._cache.clear()
+
+    # ------------------------------------------------------------------ internals
+    def _new_handle(self) -> int:
+        h = self._next
+        self._next += 1
+        self._order.append(h)
+        return h
+
+    def _object_hash(self, obj) -> str:
+        h = hashlib.sha1()
+        for v, f in obj.hulls:
+            h.update(np.ascontiguousarray(v, float).tobytes())
+            h.update(np.ascontiguousarray(f, np.int64).tobytes())
+        h.update(np.float64(obj.mass_kg).tobytes())
+        h.update(np.ascontiguousarray(obj.com_obb_m, float).tobytes())
+        h.update(np.ascontiguousarray(obj.inertia_obb_kgm2, float).tobytes())
+        return h.hexdigest()
+
+    def _invalidate(self) -> None:
+        """A body was added: recompile at the next access, keeping the current state."""
+        if self.data is None:
+            return
+        # Carry the simulated state of the existing bodies over into their requests.
+        for h, req in self._objects.items():
+            o = self._layout.objects.get(h)
+            if o is None:
+                continue
+            req["pos"], req["R"] = self.object_pose(h)
+            if o["mocap"] < 0:
+                req["qvel"] = self.data.qvel[o["vadr"]:o["vadr"] + 6].copy()
+        for h, req in self._agents.items():
+            a = self._layout.agents.get(h)
+            if a is None:
+                continue
+            d = self.data
+            req["pos"] = d.qpos[a["qadr"]:a["qadr"] + 3].copy()
+            req["quat"] = d.qpos[a["qadr"] + 3:a["qadr"] + 7].copy()
+            req["q"] = self.joint_positions(h)
+            req["qvel_state"] = (d.qvel[a["vadr"]:a["vadr"] + 6].copy(), self.joint_velocities(h))
+        self.model = None
+        self.data = None
+        self._layout = None
+
+    def _key(self):
+        o = self._opts
+        parts = [("opt", o["time_step_s"], o["iterations"], bool(self.joint_friction), self.elliptic_cone,
+                  tuple(sorted(self.capsule_segments.items())))]
+        for h in self._order:
+            if self._ground is not None and h == self._ground[0]:
+                parts.append(("ground", self._ground[1]))
+            elif h in self._objects:
+                r = self._objects[h]
+                parts.append(("object", r["hash"], r["fixed"], r["restitution"], r["friction"]))
+            elif h in self._agents:
+                r = self._agents[h]
+                parts.append(_agent_key(r["agent"], r["motors"], r["q"], self.joint_friction))
+        return tuple(parts)
+
+    def _ensure(self) -> None:
+        if self.data is not None:
+            return
+        key = self._key()
+        hit = self._cache.get(key)
+        if hit is None:
+            model, layout, owner = self._compile()
+            data = mujoco.MjData(model)
+            if len(self._cache) >= 8:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = (model, data, layout, owner)
+        else:
+            model, data, layout, owner = hit
+            mujoco.mj_resetData(model, data)
+        model.opt.gravity[:] = self._opts["gravity"]
+        self.model, self.data, self._layout, self._geom_owner = model, data, layout, owner
+        self._write_initial_state()
+        self._kin_time = None
+
+    def _write_initial_state(self) -> None:
+        d = self.data
+        for h, req in self._objects.items():
+            o = self._layout.objects[h]
+            quat = _quat_wxyz(req["R"])
+            if o["mocap"] >= 0:
+                d.mocap_pos[o["mocap"]] = req["pos"]
+                d.mocap_quat[o["mocap"]] = quat
+            else:
+                d.qpos[o["qadr"]:o["qadr"] + 3] = req["pos"]
+                d.qpos[o["qadr"] + 3:o["qadr"] + 7] = quat
+                if "qvel" in req:
+                    d.qvel[o["vadr"]:o["vadr"] + 6] = req.pop("qvel")
+        for h, req in self._agents.items():
+            a = self._layout.agents[h]
+            d.qpos[a["qadr"]:a["qadr"] + 3] = req["pos"]
+            d.qpos[a["qadr"] + 3:a["qadr"] + 7] = req["quat"]
+            d.qpos[a["hinge_qadr"]] = req["q"][a["hinge_joints"]]
+            state = req.pop("qvel_state", None)
+            if state is not None:
+                d.qvel[a["vadr"]:a["vadr"] + 6] = state[0]
+                d.qvel[a["hinge_vadr"]] = state[1][a["hinge_joints"]]
+
+    def _kinematics(self) -> None:
+        self._ensure()
+        if self._kin_time is None:
+            # Only kinematic quantities are overwritten; mj_step recomputes them from qpos, so
+            # this does not change the simulation.
+            mujoco.mj_kinematics(self.model, self.data)
+            self._kin_time = self.data.time
+
+    # ------------------------------------------------------------------ model building
+    def _compile(self):
+        # Bodies are compiled at a canonical pose (origin, identity), never at their initial
+        # pose: the compiler evaluates quantities at qpos0 (body/dof invweight0, which scale the
+        # constraint regularisation, and stat.meaninertia, which scales the solver tolerance),
+        # so a model compiled for one trial would otherwise differ in the last bits from one
+        # compiled for another, and a cached model would make results depend on which trial ran
+        # first (measured: workers=1 vs 2 gave different trials).
+        o = self._opts
+        spec = mujoco.MjSpec()
+        spec.modelname = "chair_imagination"
+        opt = spec.option
+        opt.timestep = o["time_step_s"]
+        opt.gravity = list(o["gravity"])
+        opt.iterations = max(1, o["iterations"])
+        opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        if self.elliptic_cone:
+            opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+            opt.impratio = IMPRATIO
+        else:
+            opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+        opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        _multiccd_options(opt)
+        spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+        spec.compiler.autolimits = True
+        spec.compiler.degree = False  # joint ranges in radians
+
+        agent_friction = [float(r["agent"].settings.lateral_friction) for r in self._agents.values()]
+        mu_agent = agent_friction[-1] if agent_friction else 1.0
+        agent_restitution = ([float(r["agent"].settings.restitution) for r in self._agents.values()] or [0.0])[-1]
+        layout = _Layout()
+        owner_names = {}  # geom name -> handle
+        pairs = []
+        link_of_geom = {}  # geom name -> agent link index
+        wb = spec.worldbody
+
+        ground_name = None
+        mu_ground = 1.0
+        if self._ground is not None:
+            gh, mu_ground = self._ground
+            ground_name = "ground"
+            g = wb.add_geom(name=ground_name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0])
+            g.contype, g.conaffinity = _GROUND_BITS
+            g.condim = 3
+            g.priority = 1  # agent–ground uses the ground's (pairwise) values
+            g.friction = [mu_ground * mu_agent, 0.005, 0.0001]
+            g.solref = [CONTACT_TIMECONST_S, restitution_to_dampratio(agent_restitution)]
+            owner_names[ground_name] = gh
+
+        for h in self._order:
+            if h in self._objects:
+                self._build_object(spec, h, self._objects[h], mu_agent, agent_restitution, owner_names,
+                                   pairs, ground_name, mu_ground)
+            elif h in self._agents:
+                self._build_agent(spec, h, self._agents[h], owner_names, link_of_geom)
+
+        for g1, g2, mu, zeta in pairs:
+            p = spec.add_pair(geomname1=g1, geomname2=g2)
+            p.condim = 3
+            p.friction = [mu, mu, 0.005, 0.0001, 0.0001]
+            p.solref = [CONTACT_TIMECONST_S, zeta]
+
+        model = spec.compile()
+
+        # Index tables.
+        owner = np.full(model.ngeom, -1, np.int64)
+        agent_link = np.full(model.ngeom, -1, np.int64)
+        for name, h in owner_names.items():
+            gid = model.geom(name).id
+            owner[gid] = h
+            if name in link_of_geom:
+                agent_link[gid] = link_of_geom[name]
+        if ground_name is not None:
+            layout.ground_geom = model.geom(ground_name).id
+        for h, req in self._objects.items():
+            b = model.body(f"obj{h}")
+            rec = dict(body=b.id, mocap=int(model.body_mocapid[b.id]), qadr=-1, vadr=-1)
+            if rec["mocap"] < 0:
+                jid = model.body_jntadr[b.id]
+                rec["qadr"], rec["vadr"] = int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid])
+            layout.objects[h] = rec
+        for h, req in self._agents.items():
+            layout.agents[h] = self._agent_layout(model, h, req, agent_link)
+        return model, layout, owner
+
+    def _build_object(self, spec, h, req, mu_agent, agent_restitution, owner_names, pairs, ground_name,
+                      mu_ground):
+        obj = req["obj"]
+        # Canonical placement: the real pose goes into qpos (see ``_compile``).
+        body = spec.worldbody.add_body(name=f"obj{h}", pos=[0.0, 0.0, 0.0], quat=[1.0, 0.0, 0.0, 0.0])
+        if req["fixed"]:
+            body.mocap = True
+        else:
+            body.add_freejoint(name=f"obj{h}_free")
+            body.explicitinertial = True
+            body.mass = float(obj.mass_kg)
+            body.ipos = [0.0, 0.0, 0.0]
+            I = 0.5 * (obj.inertia_obb_kgm2 + obj.inertia_obb_kgm2.T)
+            body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+        zeta = restitution_to_dampratio(req["restitution"])
+        com = np.asarray(obj.com_obb_m, float)
+        for k, (verts, faces) in enumerate(obj.hulls):
+            mname = f"obj{h}_hull{k}"
+            spec.add_mesh(name=mname, uservert=(np.asarray(verts, float) - com).ravel().tolist(),
+                          userface=np.asarray(faces, np.int32).ravel().tolist())
+            gname = f"obj{h}_g{k}"
+            g = body.add_geom(name=gname, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mname)
+            g.contype, g.conaffinity = _OBJECT_BITS
+            g.condim = 3
+            g.priority = 2  # object–agent uses the object's (pairwise) values
+            g.friction = [req["friction"] * mu_agent, 0.005, 0.0001]
+            # object–agent: pybullet's product of the two restitutions
+            g.solref = [CONTACT_TIMECONST_S, restitution_to_dampratio(req["restitution"] * agent_restitution)]
+            g.mass = 0.0
+            owner_names[gname] = h
+            if ground_name is not None:
+                pairs.append((gname, ground_name, req["friction"] * mu_ground, zeta))
+
+    def _build_agent(self, spec, h, req, owner_names, link_of_geom):
+        agent = req["agent"]
+        s = agent.settings
+        k = float(agent.scale)
+        q = req["q"]
+        motors = req["motors"]
+        locked = set(agent_mod.LOCKED_JOINTS) if motors == "reference" else set()
+        bodies = []  # MuJoCo body spec per group (None if skipped)
+        for gi, (li, parent, chain) in enumerate(_GROUPS):
+            lspec = agent_mod.LINKS[li]
+            m = float(agent.link_masses_kg[li])
+            has_shape = lspec.shape != "none" and m > 0 and not (
+                lspec.name in ("left_shoulder", "right_shoulder") and not s.upper_arms)
+            if parent >= 0 and m <= 0 and not has_shape:
+                bodies.append(None)  # massless, shapeless leaf (e.g. upper arms off): no body
+                continue
+            offset = np.asarray(lspec.offset, float) * k
+            I_link = np.diag(agent.link_inertia(li))
+            if parent < 0:
+                # root + the base link merged: the free body's frame is the base frame.
+                base = agent_mod.LINKS[0]
+                mass, com, I = _combine_inertia([(m, offset, I_link),
+                                                 (float(agent.link_masses_kg[0]), np.zeros(3), np.zeros((3, 3)))])
+                if base.mass_kg <= 0 and m <= 0:
+                    mass, com, I = 1e-6, np.zeros(3), np.eye(3) * 1e-9
+                b = spec.worldbody.add_body(name=f"a{h}_{lspec.name}", pos=[0.0, 0.0, 0.0],
+                                            quat=[1.0, 0.0, 0.0, 0.0])
+                b.add_freejoint(name=f"a{h}_free")
+            else:
+                pb = bodies[parent]
+                origin = np.asarray(agent_mod.JOINTS[chain[0]].origin, float) * k
+                # Fold locked joints (constant rotations) to the front of the body's hinges.
+                M = np.eye(3)
+                hinges = []  # [joint index, axis]
+                for j in chain:
+                    js = agent_mod.JOINTS[j]
+                    if js.kind != "revolute":
+                        continue
+                    if j in locked:
+                        C = _axis_rot(js.axis, float(q[j]))
+                        M = M @ C
+                        hinges = [[jj, C.T @ ax] for jj, ax in hinges]
+                    else:
+                        hinges.append([j, np.asarray(js.axis, float)])
+                b = pb.add_body(name=f"a{h}_{lspec.name}", pos=origin.tolist(), quat=_quat_wxyz(M).tolist())
+                for j, ax in hinges:
+                    js = agent_mod.JOINTS[j]
+                    jt = b.add_joint(name=f"a{h}_{js.name}", type=mujoco.mjtJoint.mjJNT_HINGE,
+                                     axis=[float(x) for x in ax])
+                    jt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+                    jt.range = [js.lower, js.upper]
+                    _set_damping(jt, float(js.damping))
+                    if self.joint_friction:
+                        jt.frictionloss = float(js.friction)
+                    if motors == "reference" and j == agent_mod.SPRUNG_JOINT:
+                        act = spec.add_actuator(name=f"a{h}_spring_{js.name}", target=jt.name,
+                                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+                        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+                        act.gainprm = [SPRING_KP] + [0.0] * 9
+                        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+                        act.biasprm = [0.0, -SPRING_KP, -SPRING_KV] + [0.0] * 7
+                        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                        act.forcerange = [-SPRING_FORCE_NM, SPRING_FORCE_NM]
+                        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+                mass, com, I = m, offset, I_link
+                if mass <= 0:
+                    mass, com, I = 1e-6, np.zeros(3), np.eye(3) * 1e-9
+            b.explicitinertial = True
+            b.mass = float(mass)
+            b.ipos = [float(x) for x in com]
+            b.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+            if has_shape:
+                r = lspec.radius * k
+                if lspec.shape == "sphere":
+                    shapes = [dict(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=offset.tolist())]
+                else:
+                    # A capsule is the union of n equal, overlapping capsules along its axis.
+                    n = self.capsule_segments.get(chain[-1], 1)
+                    L = lspec.length * k
+                    shapes = []
+                    for i in range(n):
+                        y0 = offset[1] - 0.5 * L + i * L / n
+                        shapes.append(dict(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[r, 0.5 * L / n, 0],
+                                           fromto=[offset[0], y0, offset[2], offset[0], y0 + L / n, offset[2]]))
+                for i, shape in enumerate(shapes):
+                    gname = f"a{h}_{lspec.name}_geom{i}"
+                    g = b.add_geom(name=gname, **shape)
+                    g.contype, g.conaffinity = _AGENT_BITS
+                    g.condim = 3
+                    g.priority = 0
+                    g.friction = [float(s.lateral_friction), 0.005, 0.0001]
+                    g.solref = [CONTACT_TIMECONST_S, restitution_to_dampratio(s.restitution)]
+                    g.mass = 0.0
+                    owner_names[gname] = h
+                    link_of_geom[gname] = chain[-1]
+            bodies.append(b)
+
+    def _agent_layout(self, model, h, req, agent_link):
+        q0 = req["q"].copy()
+        free = model.joint(f"a{h}_free").id
+        rec = dict(qadr=int(model.jnt_qposadr[free]), vadr=int(model.jnt_dofadr[free]),
+                   geom_link=agent_link, q_const=np.zeros(len(agent_mod.JOINTS)))
+        hinge_joints, hinge_qadr, hinge_vadr = [], [], []
+        rec["scale"] = float(req["agent"].scale)
+        groups = []
+        body_ids = []
+        for li, parent, chain in _GROUPS:
+            name = f"a{h}_{agent_mod.LINKS[li].name}"
+            try:
+                bid = model.body(name).id
+            except KeyError:
+                bid = -1
+            body_ids.append(bid)
+            groups.append((bid, parent, chain))
+            for j in chain:
+                if agent_mod.JOINTS[j].kind != "revolute":
+                    continue
+                try:
+                    jid = model.joint(f"a{h}_{agent_mod.JOINTS[j].name}").id
+                except KeyError:
+                    rec["q_const"][j] = q0[j]  # locked or absent: keeps its initial value
+                    continue
+                hinge_joints.append(j)
+                hinge_qadr.append(int(model.jnt_qposadr[jid]))
+                hinge_vadr.append(int(model.jnt_dofadr[jid]))
+        rec["hinge_joints"] = np.array(hinge_joints, np.int64)
+        rec["hinge_qadr"] = np.array(hinge_qadr, np.int64)
+        rec["hinge_vadr"] = np.array(hinge_vadr, np.int64)
+        rec["groups"] = groups
+        return rec

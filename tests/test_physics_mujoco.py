@@ -1,0 +1,351 @@
+"""Tests of the MuJoCo world (chair_imagination.physics.mujoco)."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from chair_imagination import agent as agent_mod  # noqa: E402
+from chair_imagination.physics import make_world  # noqa: E402
+from chair_imagination.physics.mujoco import MujocoWorld, restitution_to_dampratio  # noqa: E402
+from chair_imagination.preprocess import PreparedObject  # noqa: E402
+
+DT = 1.0 / 240.0
+BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
+
+
+def box_object(extents=(0.2, 0.3, 0.4), density=600.0, com_offset=(0.0, 0.0, 0.0)) -> PreparedObject:
+    """A box in its OBB frame, as one convex hull (optionally with an off-centre COM)."""
+    ex = np.asarray(extents, float)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * ex / 2
+    from scipy.spatial import ConvexHull
+
+    faces = ConvexHull(corners).simplices.astype(np.int64)
+    m = density * float(np.prod(ex))
+    I = m / 12.0 * np.diag([ex[1] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[1] ** 2])
+    return PreparedObject(name="box", R_obb_from_mesh=np.eye(3), t_obb_from_mesh_m=np.zeros(3), extents_m=ex,
+                          vertices_obb_m=corners, faces=faces, hulls=((corners, faces),), mass_kg=m,
+                          com_obb_m=np.asarray(com_offset, float), inertia_obb_kgm2=I)
+
+
+def block_chair(seat=0.45, back_height=0.45, density=300.0) -> PreparedObject:
+    """A seat cube with a thin backrest slab at its -x edge: two hulls (OBB-ish frame, COM origin)."""
+    from scipy.spatial import ConvexHull
+
+    def block(lo, hi):
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        return c, ConvexHull(c).simplices.astype(np.int64)
+
+    h = seat / 2
+    parts = [block([-h, -h, -h], [h, h, h]), block([-h, -h, h], [-h + 0.05, h, h + back_height])]
+    masses, coms, inertias = [], [], []
+    for v, _ in parts:
+        ext = v.max(0) - v.min(0)
+        m = density * float(np.prod(ext))
+        masses.append(m)
+        coms.append((v.max(0) + v.min(0)) / 2)
+        inertias.append(m / 12.0 * np.diag([ext[1] ** 2 + ext[2] ** 2, ext[0] ** 2 + ext[2] ** 2,
+                                            ext[0] ** 2 + ext[1] ** 2]))
+    M = sum(masses)
+    com = sum(m * c for m, c in zip(masses, coms)) / M
+    I = sum(Ic + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com))
+            for m, c, Ic in zip(masses, coms, inertias))
+    allv = np.vstack([v for v, _ in parts])
+    return PreparedObject(name="block_chair", R_obb_from_mesh=np.eye(3), t_obb_from_mesh_m=np.zeros(3),
+                          extents_m=allv.max(0) - allv.min(0), vertices_obb_m=allv, faces=parts[0][1],
+                          hulls=tuple(parts), mass_kg=M, com_obb_m=com, inertia_obb_kgm2=I)
+
+
+@pytest.fixture(scope="module")
+def agent():
+    return agent_mod.build_agent([0.4, 0.45, 0.9])
+
+
+def new_world(**kw) -> MujocoWorld:
+    w = MujocoWorld(**kw)
+    w.reset(time_step_s=DT, gravity_mps2=10.0, solver_iterations=50)
+    return w
+
+
+def test_make_world_gives_mujoco():
+    w = make_world("mujoco")
+    assert isinstance(w, MujocoWorld) and w.engine == "mujoco"
+    w.close()
+
+
+@pytest.mark.parametrize("motors", ["reference", "passive"])
+def test_link_frames_match_forward_kinematics(agent, motors):
+    rng = np.random.default_rng(3)
+    configs = [agent_mod.C_PRE, agent_mod.C_KEY,
+               np.r_[0.0, rng.uniform(-0.4, 0.4, len(agent_mod.JOINTS) - 1)]]
+    base = np.array([0.3, -0.2, 1.5])
+    with new_world() as w:
+        for q in configs:
+            w.reset(time_step_s=DT, gravity_mps2=10.0, solver_iterations=50)
+            w.add_ground()
+            a = w.add_agent(agent, base_position_m=base, base_quaternion_xyzw=BASE_QUAT, joint_positions=q,
+                            motors=motors)
+            pos, rot = w.link_frames(a)
+            fk_pos, fk_rot = agent_mod.forward_kinematics(q, scale=agent.scale, base_position=base)
+            assert pos.shape == (18, 3) and rot.shape == (18, 3, 3)
+            np.testing.assert_allclose(pos, fk_pos, atol=1e-9)
+            np.testing.assert_allclose(rot, fk_rot, atol=1e-9)
+            np.testing.assert_allclose(w.joint_positions(a), q, atol=1e-12)
+            np.testing.assert_allclose(w.agent_base_position(a), base, atol=1e-12)
+            # The collision shapes sit where the kinematics puts them.
+            m, d = w.model, w.data
+            for gid in range(m.ngeom):
+                link = w._layout.agents[a]["geom_link"][gid]
+                if link < 0:
+                    continue
+                name = agent_mod.JOINTS[link].child
+                ls = next(s for s in agent_mod.LINKS if s.name == name)
+                centre = fk_pos[link] + fk_rot[link] @ (np.asarray(ls.offset) * agent.scale)
+                if ls.shape == "sphere":
+                    np.testing.assert_allclose(d.geom_xpos[gid], centre, atol=1e-9)
+                else:  # capsule segments lie on the link's y axis through the shape centre
+                    off = d.geom_xpos[gid] - centre
+                    axis = fk_rot[link][:, 1]
+                    np.testing.assert_allclose(off - np.dot(off, axis) * axis, 0.0, atol=1e-9)
+                    np.testing.assert_allclose(d.geom_xmat[gid].reshape(3, 3)[:, 2], axis * np.sign(
+                        np.dot(d.geom_xmat[gid].reshape(3, 3)[:, 2], axis)), atol=1e-9)
+
+
+def test_joints_count_limits_and_motors(agent):
+    with new_world() as w:
+        w.add_ground()
+        a = w.add_agent(agent, base_position_m=[0, 0, 1], base_quaternion_xyzw=BASE_QUAT,
+                        joint_positions=agent_mod.C_PRE, motors="passive")
+        assert w.joint_positions(a).shape == (18,) and w.joint_velocities(a).shape == (18,)
+        assert w.joint_positions(a)[0] == 0.0
+        m = w.model
+        assert m.njnt == 1 + 17 and m.nu == 0  # free joint + every revolute joint
+        for j, js in enumerate(agent_mod.JOINTS[1:], start=1):
+            jid = m.joint(f"a{a}_{js.name}").id
+            np.testing.assert_allclose(m.jnt_range[jid], [js.lower, js.upper])
+            assert m.jnt_limited[jid]
+            assert m.dof_damping[m.jnt_dofadr[jid]] == pytest.approx(js.damping)
+
+    with new_world() as w:
+        w.add_ground()
+        q0 = agent_mod.C_PRE.copy()
+        a = w.add_agent(agent, base_position_m=[0, 0, 0.6], base_quaternion_xyzw=BASE_QUAT, joint_positions=q0,
+                        motors="reference")
+        np.testing.assert_array_equal(w.joint_positions(a), q0)  # compiles the model
+        m = w.model
+        assert m.njnt == 1 + 17 - len(agent_mod.LOCKED_JOINTS)
+        assert m.nu == 1 and m.actuator_forcerange[0, 1] == pytest.approx(1.0)
+        w.step(240)
+        q = w.joint_positions(a)
+        # Locked joints keep their initial value exactly (chest_rotz stays at π/10), others move.
+        np.testing.assert_array_equal(q[list(agent_mod.LOCKED_JOINTS)], q0[list(agent_mod.LOCKED_JOINTS)])
+        assert np.all(w.joint_velocities(a)[list(agent_mod.LOCKED_JOINTS)] == 0.0)
+        assert np.abs(q - q0).max() > 0.05
+        for j, js in enumerate(agent_mod.JOINTS):
+            if js.kind == "revolute":
+                assert js.lower - 0.05 <= q[j] <= js.upper + 0.05
+
+
+@pytest.mark.parametrize("com_offset", [(0.0, 0.0, 0.0), (0.03, -0.02, 0.05)])
+def test_box_drop_comes_to_rest_flat(com_offset):
+    obj = box_object(com_offset=com_offset)
+    R0 = Rotation.from_euler("xyz", [0.35, 0.25, 0.0]).as_matrix()
+    with new_world() as w:
+        w.add_ground()
+        b = w.add_object(obj, com_position_m=[0.0, 0.0, 0.5], R_world_obb=R0, restitution=0.1,
+                         lateral_friction=1.0)
+        w.step(720)
+        p, R = w.object_pose(b)
+        v, om = w.velocity(b)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-9)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    assert abs(R[2, 2]) > 0.9999  # the long axis is vertical: it rests on a 0.2 x 0.3 face
+    # COM height = distance from the COM to the resting face.
+    expected = 0.2 + np.sign(R[2, 2]) * com_offset[2]  # bottom face at OBB z = ∓0.2
+    lowest = float((((obj.hulls[0][0] - obj.com_obb_m) @ R.T)[:, 2] + p[2]).min())
+    assert abs(lowest) < 0.002
+    assert p[2] == pytest.approx(expected, abs=0.003)
+    assert np.linalg.norm(v) < 1e-3 and np.linalg.norm(om) < 1e-2
+
+
+def test_restitution_mapping_bounces_about_right():
+    assert restitution_to_dampratio(0.0) >= restitution_to_dampratio(0.05) >= restitution_to_dampratio(0.1)
+    assert restitution_to_dampratio(0.1) > restitution_to_dampratio(0.3) > restitution_to_dampratio(0.9) > 0.0
+    obj = box_object()
+    rebound = {}
+    for e in (0.0, 0.1, 0.4):
+        with new_world() as w:
+            w.add_ground()
+            b = w.add_object(obj, com_position_m=[0, 0, 0.5], R_world_obb=np.eye(3), restitution=e,
+                             lateral_friction=1.0)
+            vz = []
+            for _ in range(150):
+                w.step()
+                vz.append(w.velocity(b)[0][2])
+            vz = np.array(vz)
+            k = int(np.argmin(vz))
+            rebound[e] = -vz[k:].max() / vz[k]
+    assert rebound[0.0] < 0.06
+    assert 0.05 < rebound[0.1] < 0.15
+    assert 0.3 < rebound[0.4] < 0.5
+
+
+def test_agent_dropped_on_floor_lies_down(agent):
+    with new_world() as w:
+        g = w.add_ground()
+        a = w.add_agent(agent, base_position_m=[0, 0, 0.5], base_quaternion_xyzw=BASE_QUAT,
+                        joint_positions=agent_mod.C_PRE, motors="reference")
+        w.step(720)
+        base = w.agent_base_position(a)
+        pos, rot = w.link_frames(a)
+        assert w.touches_ground(a)
+        assert g != a
+    radius = agent_mod.LINKS[1].radius * agent.scale
+    assert base[2] < 3 * radius  # pelvis on the floor
+    assert abs(rot[agent_mod.ROOT][2, 1]) < 0.7  # spine not upright
+
+
+def test_object_pose_round_trip():
+    obj = box_object(com_offset=(0.01, 0.02, -0.03))
+    R1 = Rotation.from_euler("xyz", [0.3, -1.1, 2.0]).as_matrix()
+    p1 = np.array([0.4, -0.3, 1.2])
+    with new_world() as w:
+        w.add_ground()
+        b = w.add_object(obj, com_position_m=[0, 0, 1], R_world_obb=np.eye(3), restitution=0.1,
+                         lateral_friction=1.0)
+        w.set_object_pose(b, com_position_m=p1, R_world_obb=R1)  # before the model exists
+        p, R = w.object_pose(b)
+        np.testing.assert_allclose(p, p1, atol=1e-12)
+        np.testing.assert_allclose(R, R1, atol=1e-12)
+        w.step(30)
+        assert np.linalg.norm(w.velocity(b)[0]) > 0.5
+        R2 = Rotation.from_euler("xyz", [-0.2, 0.4, -2.5]).as_matrix()
+        w.set_object_pose(b, com_position_m=p1, R_world_obb=R2)  # teleport zeroes velocity
+        p, R = w.object_pose(b)
+        np.testing.assert_allclose(p, p1, atol=1e-12)
+        np.testing.assert_allclose(R, R2, atol=1e-12)
+        v, om = w.velocity(b)
+        assert np.all(v == 0) and np.all(om == 0)
+        # A fixed object stays put and can be moved too.
+        f = w.add_object(obj, com_position_m=[2, 0, 0.2], R_world_obb=np.eye(3), restitution=0.0,
+                         lateral_friction=1.0, fixed=True)
+        w.step(10)
+        np.testing.assert_allclose(w.object_pose(f)[0], [2, 0, 0.2], atol=1e-12)
+        w.set_object_pose(f, com_position_m=[3, 0, 0.2], R_world_obb=R1)
+        np.testing.assert_allclose(w.object_pose(f)[1], R1, atol=1e-12)
+        # Adding a body after stepping keeps the other body's state.
+        assert w.object_pose(b)[0][2] < p1[2]
+
+
+def _sitting_trial(w: MujocoWorld, agent, obj, yaw: float, dx: float = 0.0, seat=0.45):
+    """The agent dropped onto the block chair's seat (facing +x, the chair's front)."""
+    R = Rotation.from_euler("z", yaw).as_matrix()
+    w.reset(time_step_s=DT, gravity_mps2=10.0, solver_iterations=50)
+    w.add_ground()
+    com = R @ obj.com_obb_m + [0.0, 0.0, seat / 2]
+    b = w.add_object(obj, com_position_m=com, R_world_obb=R, restitution=0.0, lateral_friction=1.0)
+    a = w.add_agent(agent, base_position_m=[dx - 0.06, 0, seat + 0.15], base_quaternion_xyzw=BASE_QUAT,
+                    joint_positions=agent_mod.C_PRE)
+    for _ in range(50):
+        w.step(4)
+        w.velocity(a), w.joint_velocities(a), w.contacts(a, b)
+    pos, rot = w.link_frames(a)
+    c = w.contacts(a, b)
+    pts = np.vstack([c.points(k) for k in sorted(c.points_on_agent_m)] or [np.zeros((0, 3))])
+    return (w.joint_positions(a), w.joint_velocities(a), pos, rot, w.object_pose(b)[0], w.object_pose(b)[1],
+            w.velocity(b)[0], pts, np.array(sorted(c.points_on_agent_m)))
+
+
+def test_sitting_on_a_box_contacts_and_determinism(agent):
+    obj = block_chair()
+    w = new_world()
+    other = _sitting_trial(w, agent, obj, 0.2, dx=-0.03)  # compiles the model the others reuse
+    first = _sitting_trial(w, agent, obj, 0.0)
+    again = _sitting_trial(w, agent, obj, 0.0)
+    fresh = _sitting_trial(new_world(), agent, obj, 0.0)
+    for x, y, z in zip(first, again, fresh):
+        np.testing.assert_array_equal(x, y)  # bitwise, whatever ran (or compiled the model) before
+        np.testing.assert_array_equal(x, z)
+    assert any(not np.array_equal(x, y) for x, y in zip(first, other))
+    links = set(first[-1].tolist())
+    assert {agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH} <= links  # the thighs are on the box top
+    assert links <= {0, 3, 5, 8, 11, 13, 14, 16, 17}
+    c_pts = first[-2]
+    assert np.all(c_pts[:, 2] > 0.45 - 0.01)  # on the seat or the backrest
+
+
+def test_determinism_across_processes():
+    script = textwrap.dedent("""
+        import hashlib, numpy as np, sys
+        sys.path.insert(0, %r)
+        from test_physics_mujoco import _sitting_trial, block_chair, new_world
+        from chair_imagination import agent as agent_mod
+        out = _sitting_trial(new_world(), agent_mod.build_agent([0.4, 0.45, 0.9]), block_chair(), 0.0)
+        h = hashlib.sha1()
+        for x in out:
+            h.update(np.ascontiguousarray(x).tobytes())
+        print(h.hexdigest())
+    """ % str(__import__("pathlib").Path(__file__).parent))
+    digests = {subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                              check=True).stdout.strip() for _ in range(2)}
+    assert len(digests) == 1
+    h = hashlib.sha1()
+    for x in _sitting_trial(new_world(), agent_mod.build_agent([0.4, 0.45, 0.9]),
+                            block_chair(), 0.0):
+        h.update(np.ascontiguousarray(x).tobytes())
+    assert digests == {h.hexdigest()}
+
+
+def test_agent_without_upper_arms_keeps_every_frame():
+    from chair_imagination.settings import AgentSettings
+
+    agent = agent_mod.build_agent([0.4, 0.45, 0.9], AgentSettings(upper_arms=False, mass_scaling="cubic"))
+    q = np.r_[0.0, np.random.default_rng(5).uniform(-0.3, 0.3, 17)]
+    with new_world() as w:
+        w.add_ground()
+        a = w.add_agent(agent, base_position_m=[0, 0, 1], base_quaternion_xyzw=BASE_QUAT, joint_positions=q,
+                        motors="passive")
+        pos, rot = w.link_frames(a)
+        fk_pos, fk_rot = agent_mod.forward_kinematics(q, scale=agent.scale, base_position=[0, 0, 1])
+        np.testing.assert_allclose(pos, fk_pos, atol=1e-9)
+        np.testing.assert_allclose(rot, fk_rot, atol=1e-9)
+        w.step(50)
+        q1 = w.joint_positions(a)
+        np.testing.assert_array_equal(q1[6:12], q[6:12])  # no arm bodies: the arm joints keep their value
+        assert np.all(np.isfinite(q1))
+
+
+def test_teleported_drop_equals_a_fresh_drop():
+    obj = box_object(com_offset=(0.02, 0.0, -0.04))
+    R_a = Rotation.from_euler("xyz", [0.6, 0.3, 0.0]).as_matrix()
+    R_b = Rotation.from_euler("xyz", [-0.4, 1.2, 0.0]).as_matrix()
+
+    def drop(w, b, R):
+        w.set_object_pose(b, com_position_m=[0, 0, 0.6], R_world_obb=R)
+        track = []
+        for _ in range(300):
+            w.step()
+            track.append(np.concatenate([w.object_pose(b)[0], w.object_pose(b)[1].ravel()]))
+        return np.array(track)
+
+    def world():
+        w = new_world()
+        w.add_ground()
+        return w, w.add_object(obj, com_position_m=[0, 0, 0.6], R_world_obb=np.eye(3), restitution=0.1,
+                               lateral_friction=1.0)
+
+    w, b = world()
+    drop(w, b, R_a)
+    after_a = drop(w, b, R_b)
+    w2, b2 = world()
+    np.testing.assert_array_equal(after_a, drop(w2, b2, R_b))
