@@ -50,7 +50,7 @@ __all__ = ["PreparedObject", "prepare", "obb_transform", "decompose", "mass_prop
            "cache_dir", "DECOMPOSITION_VERSION"]
 
 #: Bump when the decomposition code changes in a way that changes its output.
-DECOMPOSITION_VERSION = 1
+DECOMPOSITION_VERSION = 2
 
 #: Largest number of near-convex parts kept as exact hulls; beyond it the whole mesh is decomposed.
 _MAX_PART_HULLS = 48
@@ -152,17 +152,19 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     obb_mesh = trimesh.Trimesh(v_obb, faces, process=False)
 
     t0 = time.perf_counter()
-    hulls, method, cache_hit = decompose(obb_mesh, s, seed=seed, name=name)
-    decomposition_s = time.perf_counter() - t0
-    if not hulls:
+    all_hulls, method, cache_hit = decompose(obb_mesh, s, seed=seed, name=name)
+    if not all_hulls:
         raise InputError(f"{name}: convex decomposition produced no hulls")
+    hulls, merged = collision_hulls(all_hulls, s)
+    decomposition_s = time.perf_counter() - t0
 
     watertight = bool(obb_mesh.is_watertight)
     if s.mass_source == "mesh_if_watertight" and watertight and obb_mesh.volume > 0:
         mass, com, inertia = _mesh_mass_properties(obb_mesh, s.density_kg_m3)
         mass_from = "mesh"
     else:
-        mass, com, inertia = mass_properties(hulls, s.density_kg_m3)
+        # Before merging: merged hulls fill concavities (a vase's hollow), the mass should not.
+        mass, com, inertia = mass_properties(all_hulls, s.density_kg_m3)
         mass_from = "hulls"
     if not (mass > 0 and np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
         raise InputError(f"{name}: no volume (mass properties are degenerate)")
@@ -173,7 +175,8 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
         "simplified": simplified,
         "watertight": watertight,
         "n_parts": int(_n_components(obb_mesh)),
-        "decomposition": method,
+        "decomposition": method + ("+merged" if merged else ""),
+        "n_hulls_decomposition": len(all_hulls),
         "n_hulls": len(hulls),
         "decomposition_s": round(decomposition_s, 4),
         "decomposition_cached": cache_hit,
@@ -254,6 +257,13 @@ def decompose(mesh_obb: trimesh.Trimesh, s: PreprocessSettings, *, seed: int = 0
     return hulls, method, False
 
 
+def collision_hulls(hulls, s: PreprocessSettings):
+    """The hulls the physics sees: the decomposition, merged down to ``s.max_hulls``."""
+    if s.max_hulls > 0 and len(hulls) > s.max_hulls:
+        return merge_hulls(hulls, s.max_hulls), True
+    return list(hulls), False
+
+
 def _decompose_uncached(mesh_obb, s: PreprocessSettings, *, seed: int, name: str):
     if s.decomposition == "convex_hull":
         return [_hull(mesh_obb.vertices)], "convex_hull"
@@ -274,6 +284,55 @@ def _decompose_uncached(mesh_obb, s: PreprocessSettings, *, seed: int, name: str
         hulls = [h] if h is not None else []
     method = ("parts+" if kept else "") + s.decomposition
     return kept + hulls, method
+
+
+def merge_hulls(hulls, max_hulls: int):
+    """Greedily merge hulls until at most ``max_hulls`` remain.
+
+    Each step merges the pair whose common bounding box (OBB frame) adds the least volume to the
+    two boxes, so overlapping and touching neighbours go first and the concavities between
+    separate parts (the space under a seat, between a seat and a backrest) are filled last.
+    Collision cost grows with the number of hulls, and decomposers return up to a few hundred on
+    real meshes.  Box volumes make each step a vectorised O(n²) update.
+    """
+    pts = [np.asarray(v, np.float64) for v, _ in hulls]
+    lo = np.array([p.min(axis=0) for p in pts])
+    hi = np.array([p.max(axis=0) for p in pts])
+    alive = np.ones(len(pts), bool)
+
+    def box_vol(a, b):
+        return np.prod(np.maximum(b - a, 0.0), axis=-1)
+
+    own = box_vol(lo, hi)
+    cost = box_vol(np.minimum(lo[:, None], lo[None]), np.maximum(hi[:, None], hi[None])) - own[:, None] - own[None]
+    np.fill_diagonal(cost, np.inf)
+    while alive.sum() > max_hulls:
+        i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
+        pts[i] = np.vstack([pts[i], pts[j]])
+        lo[i] = np.minimum(lo[i], lo[j])
+        hi[i] = np.maximum(hi[i], hi[j])
+        own[i] = box_vol(lo[i], hi[i])
+        alive[j] = False
+        cost[j, :] = cost[:, j] = np.inf
+        row = box_vol(np.minimum(lo[i], lo), np.maximum(hi[i], hi)) - own[i] - own
+        row[~alive] = np.inf
+        row[i] = np.inf
+        cost[i, :] = cost[:, i] = row
+    out = []
+    for k in np.flatnonzero(alive):
+        h = _hull(pts[k])
+        if h is not None:
+            out.append(h)
+    return out
+
+
+def _volume(points: np.ndarray) -> float:
+    from scipy.spatial import ConvexHull
+
+    try:
+        return float(ConvexHull(points, qhull_options="QbB Pp Qt").volume)
+    except Exception:
+        return 0.0
 
 
 def _split_convex_parts(mesh_obb: trimesh.Trimesh, tol_abs_m: float = 0.01, tol_rel: float = 0.03):

@@ -68,6 +68,9 @@ class PreprocessSettings:
         Merge hulls down to at most this many (-1: no limit).
     max_hull_vertices : int
         Vertices per hull at most (the reference's V-HACD used 32).
+    max_hulls : int
+        Greedily merge hulls (least added volume first) down to at most this many; 0: no cap.
+        Collision cost grows with the hull count; V-HACD returns up to ~130 hulls on dev meshes.
     vhacd_resolution : int
         Voxel count when ``decomposition = "vhacd"`` (the reference passed 1e6; 1e5 keeps the
         seat/back concavities of furniture at a tenth of the time).
@@ -99,6 +102,7 @@ class PreprocessSettings:
     coacd_mcts_nodes: int = 20
     coacd_max_hulls: int = -1
     max_hull_vertices: int = 32
+    max_hulls: int = 32
     vhacd_resolution: int = 100_000
     mass_source: Literal["hulls", "mesh_if_watertight"] = "hulls"
     simplify_above_faces: int = 100_000

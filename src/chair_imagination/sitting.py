@@ -134,7 +134,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     R, com, base = trial_placement(obj, pose, spec, s)
     world.reset(time_step_s=s.time_step_s, gravity_mps2=s.gravity_mps2, solver_iterations=s.solver_iterations)
     world.add_ground(lateral_friction=1.0)
-    body = world.add_object(obj, com_position_m=com, R_world_obb=R, restitution=0.0,
+    body = world.add_object(obj, com_position_m=com, R_world_obb=R, restitution=settings.stability.restitution,
                             lateral_friction=s.object_lateral_friction, fixed=not s.object_dynamic)
     who = world.add_agent(agent, base_position_m=base, base_quaternion_xyzw=_BASE_QUAT,
                           joint_positions=agent_mod.C_PRE, motors=s_agent.motors)
@@ -144,8 +144,12 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     calm = 0
     steps = 0
     check = 4
-    for steps in range(1, int(s.steps) + 1):
-        world.step()
+    total = int(s.steps)
+    while steps < total:
+        # Without a recorder, step between checks in one call (the engine loops in C).
+        n = 1 if recorder is not None else (min(check, total - steps) if s.early_stop else total - steps)
+        world.step(n)
+        steps += n
         if recorder is not None:
             recorder(world, body, who, steps)
         if not s.early_stop or steps % check:
