@@ -315,6 +315,8 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
              workers: int = 1, timeout_s: float = 1800.0, executor=None, save_trial_scores: bool = True,
              render: bool = False, progress: bool = False, limit: int | None = None) -> dict:
     """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics."""
+    from . import pipeline  # noqa: F401 - loaded before forking, so every worker runs the same code
+
     s = settings or Settings()
     rows = read_labels(dataset)
     if limit is not None:
