@@ -131,7 +131,9 @@ def _render(im, folder: Path) -> list[str] | dict:
     try:
         from .render import render_imagination
 
-        return [str(p) for p in render_imagination(im, folder)]
+        # Relative to the output folder (renders/<id>/...), so a run folder can be moved.
+        root = folder.parent.parent
+        return [str(Path(p).resolve().relative_to(root.resolve())) for p in render_imagination(im, folder)]
     except Exception as exc:  # noqa: BLE001 - a failed render never costs the verdict
         return {"error": f"{type(exc).__name__}: {exc}"}
 
