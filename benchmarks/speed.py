@@ -54,21 +54,29 @@ def pick_objects(dataset: Path, n: int, seed: int) -> Path:
     return tmp
 
 
-def run_mode(subset: Path, preset: str, engine: str, workers: int, work: Path) -> dict:
+def mode_settings(mode: str, engine: str):
+    """A mode is a preset name or a settings TOML file (its name stem labels the mode)."""
     from chair_imagination import Settings
+
+    s = Settings.from_toml(mode) if mode.endswith(".toml") else Settings.preset(mode)
+    return s.replace(engine=engine)
+
+
+def run_mode(subset: Path, preset: str, engine: str, workers: int, work: Path) -> dict:
     from chair_imagination.evaluate import evaluate, read_results
 
-    out = work / f"{preset}-{engine}"
-    cache = work / f"cache-{preset}-{engine}"
+    label = Path(preset).stem
+    out = work / f"{label}-{engine}"
+    cache = work / f"cache-{label}-{engine}"
     shutil.rmtree(out, ignore_errors=True)
     shutil.rmtree(cache, ignore_errors=True)
     os.environ["CHAIR_IMAGINATION_CACHE"] = str(cache)
-    s = Settings.preset(preset).replace(engine=engine)
+    s = mode_settings(preset, engine)
     t0 = time.perf_counter()
     metrics = evaluate(subset, out, s, workers=workers, save_trial_scores=False)
     wall = time.perf_counter() - t0
     rows = {r["file"]: r for r in read_results(out)}
-    return {"preset": preset, "engine": engine, "wall_s": wall, "rows": rows, "metrics": metrics}
+    return {"preset": label, "engine": engine, "wall_s": wall, "rows": rows, "metrics": metrics}
 
 
 def summarise(run: dict, n: int) -> dict:
@@ -111,7 +119,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=24)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--modes", default="paper,fast", help="presets; the first is the baseline")
+    ap.add_argument("--modes", default="paper,fast", help="presets or settings .toml files; the first is the baseline")
     ap.add_argument("--engines", default="pybullet")
     ap.add_argument("--out", type=Path, default=HERE / "results")
     args = ap.parse_args()

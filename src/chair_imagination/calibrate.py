@@ -208,7 +208,8 @@ def calibrate(trainset, out_settings: Path, base: Settings | None = None, *, wor
     """Simulate the training set once, tune the thresholds, write ``out_settings`` (TOML)."""
     base = base or Settings()
     # Every pose and trial is needed to re-score under other thresholds: no pruning shortcuts.
-    sim = base.replace(sitting={"prune_poses": False, "skip_low_poses": False})
+    sim = base.replace(sitting={"prune_poses": False, "skip_low_poses": False, "skip_unsupported_poses": False,
+                                "futility_stop": False})
     work = Path(work_dir) if work_dir else Path(str(out_settings) + ".work")
     evaluate(trainset, work, sim, workers=workers, progress=progress, save_trial_scores=True)
     objects = load_training_data(work)

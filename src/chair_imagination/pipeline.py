@@ -142,7 +142,7 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, timings) ->
             rotation_world_from_mesh=pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj).rotation_world_from_mesh,
             up_in_mesh_frame=pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj).up_in_mesh_frame,
             com_height_m=round(p.com_height_m, 6), top_height_m=round(o.top_height_m, 6), n_drops=p.n_drops,
-            status=o.status, correct_sittings=ps.N if ps else (0 if o.status == "skipped_low" else None),
+            status=o.status, correct_sittings=ps.N if ps else (0 if o.status.startswith("skipped") else None),
             n_trials=ps.n_trials if ps else 0,
             mean_sitting_height_m=(ps.H_mean_correct_m if ps and ps.N else None),
             mean_joint_score=(ps.J_mean if ps and ps.N else None),

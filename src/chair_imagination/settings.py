@@ -292,6 +292,13 @@ class SittingSettings:
     prune_poses : bool
         Skip stable poses that cannot beat the candidate's N·H̄ even if every remaining trial
         were a correct sitting at the pose's top height (exact: the verdict cannot change).
+    skip_unsupported_poses : bool
+        Skip stable poses with no upward-facing hull face (normal within 60° of vertical) in the
+        sitting-height window: the thighs of a correct sitting need support there (fast mode).
+    futility_stop : bool
+        Run a pose's trials one drop position at a time (all yaws) and stop after a position if
+        no trial so far came close to a sitting (both thighs and the back on the object, H in the
+        window, J < 2·J_thr, L < 2·L_thr).  Fast mode; agreement measured.
     fold_symmetric_yaws : bool
         Where the object's collision hulls, in a stable pose, are symmetric under a reflection
         across a vertical plane or a rotation about the vertical that maps the yaw grid onto
@@ -318,6 +325,8 @@ class SittingSettings:
     fallen_pelvis_height_m: float = 0.1
     skip_low_poses: bool = False
     prune_poses: bool = False
+    skip_unsupported_poses: bool = False
+    futility_stop: bool = False
     fold_symmetric_yaws: bool = False
     symmetry_tolerance_m: float = 0.01
 

@@ -112,6 +112,31 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     return R, com, base
 
 
+def support_faces_in_window(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float,
+                            min_normal_z: float = 0.5) -> bool:
+    """Whether any upward-facing hull face (normal within 60° of vertical) reaches into [lo, hi].
+
+    A correct sitting rests the thighs on the object at a height H in (H_min, H_max); at rest
+    they need a support surface there (friction 1 holds nothing steeper than 45°).  A pose whose
+    upward faces all lie outside the window (a standing refrigerator or floor lamp: floor-level
+    base, top above H_max) cannot produce one.
+    """
+    R = np.asarray(R_world_obb)
+    for v, f in obj.hulls:
+        w = (np.asarray(v) - obj.com_obb_m) @ R.T
+        w[:, 2] += com_height_m
+        tri = w[np.asarray(f)]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        norm = np.linalg.norm(n, axis=1)
+        up = n[:, 2] >= min_normal_z * np.maximum(norm, 1e-15)
+        if not up.any():
+            continue
+        z = tri[up][:, :, 2]
+        if np.any((z.max(axis=1) >= lo_m) & (z.min(axis=1) <= hi_m)):
+            return True
+    return False
+
+
 _BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
 
 
@@ -263,7 +288,9 @@ class PoseOutcome:
         Index of the stable pose.
     status : str
         "evaluated"; "skipped_low" (top below H_min: no correct sitting possible); "pruned"
-        (could not beat the candidate even if every trial were correct).
+        (could not beat the candidate even if every trial were correct); "skipped_unsupported"
+        (no upward-facing surface in the sitting-height window); "abandoned" (futility stop:
+        no trial of the first drop position(s) came close to a sitting; partial scores kept).
     top_height_m : float
         Height of the object's top in this pose.
     score : PoseScore or None
@@ -283,19 +310,25 @@ class PoseOutcome:
     best_trial: int | None = None
 
 
-def _run_pose(obj, pose: StablePose, k: int, s: SittingSettings, runner: TrialRunner) -> list[SittingTrial]:
-    """All trials of pose ``k``; with yaw folding, twins get the record of their representative."""
-    specs = trial_specs(k, s)
+def _yaw_representatives(obj, pose: StablePose, s: SittingSettings) -> list[int]:
     if not s.fold_symmetric_yaws:
-        return runner.run(specs)
-    from dataclasses import replace
-
+        return list(range(s.yaw_count))
     from .symmetry import yaw_classes
 
     roll, pitch = pose.roll_pitch
-    reps = yaw_classes([v for v, _ in obj.hulls], R_from_euler(roll, pitch, 0.0), s.yaw_count,
+    return yaw_classes([v for v, _ in obj.hulls], R_from_euler(roll, pitch, 0.0), s.yaw_count,
                        s.symmetry_tolerance_m)
+
+
+def _run_specs(specs: list[TrialSpec], reps: list[int], s: SittingSettings, runner: TrialRunner) -> list[SittingTrial]:
+    """Run ``specs``; a twin yaw gets the record of its representative (``reps``)."""
+    from dataclasses import replace
+
     run = [sp for sp in specs if reps[sp.yaw_index] == sp.yaw_index]
+    run += [TrialSpec(sp.pose_index, reps[sp.yaw_index], sp.position_index) for sp in specs
+            if reps[sp.yaw_index] != sp.yaw_index
+            and TrialSpec(sp.pose_index, reps[sp.yaw_index], sp.position_index) not in specs]
+    run = list(dict.fromkeys(run))
     done = {(t.spec.yaw_index, t.spec.position_index): t for t in runner.run(run)}
     out = []
     for sp in specs:
@@ -305,6 +338,13 @@ def _run_pose(obj, pose: StablePose, k: int, s: SittingSettings, runner: TrialRu
             t = replace(t, spec=sp, yaw_rad=yaw_of(sp.yaw_index, s), twin_of=rep)
         out.append(t)
     return out
+
+
+def _near_sitting(sc: affordance.TrialScore, a) -> bool:
+    """A loose version of the correct-sitting test: the agent came to rest sitting-like on it."""
+    head, chest, rt, lt = sc.contacts[:4]
+    return (rt > 0 and lt > 0 and head + chest > 0 and a.H_min_m < sc.H_m < a.H_max_m
+            and sc.L < 2 * a.L_thr and sc.J < 2 * a.J_thr)
 
 
 def _bound(top_m: float, n_trials: int) -> float:
@@ -342,15 +382,31 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
-        trials = _run_pose(obj, poses[k], k, s, runner)
-        scores = [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
-                                         t.thigh_contact_z_m, a, q_key, axes_ref) for t in trials]
+        if s.skip_unsupported_poses and not support_faces_in_window(
+                obj, poses[k].R_world_obb, poses[k].com_height_m, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M):
+            outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
+            continue
+        reps = _yaw_representatives(obj, poses[k], s)
+        trials, scores = [], []
+        status = "evaluated"
+        # Position-major chunks (all yaws at one drop position), so that the futility stop can
+        # decide after whole chunks: the same decision for any number of workers.
+        for j in range(s.position_count):
+            chunk = [TrialSpec(k, y, j) for y in range(s.yaw_count)]
+            got = _run_specs(chunk, reps, s, runner)
+            trials += got
+            scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
+                                              t.thigh_contact_z_m, a, q_key, axes_ref) for t in got]
+            if (s.futility_stop and j + 1 < s.position_count
+                    and not any(_near_sitting(sc, a) for sc in scores)):
+                status = "abandoned"
+                break
         ps = affordance.pose_score(scores)
         best = None
         for i, sc in enumerate(scores):
             if sc.correct and (best is None or sc.J * sc.L < scores[best].J * scores[best].L):
                 best = i
-        outcomes[k] = PoseOutcome(k, "evaluated", tops[k], ps, tuple(trials), tuple(scores), best)
+        outcomes[k] = PoseOutcome(k, status, tops[k], ps, tuple(trials), tuple(scores), best)
         best_val = max(best_val, affordance.ranking_value(ps, height_mean))
     if progress:
         progress("sitting trials (stable poses)", len(order), len(order))
