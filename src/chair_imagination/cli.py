@@ -32,6 +32,11 @@ class Engine(str, Enum):
     mujoco = "mujoco"
 
 
+class ExecutorKind(str, Enum):
+    local = "local"
+    ray = "ray"
+
+
 def _reserve_stdout() -> None:
     """Point fd 1 at /dev/null and keep Python's sys.stdout on the real standard output."""
     if getattr(_reserve_stdout, "done", False):
@@ -141,7 +146,9 @@ def _stage_printer():
 def evaluate(
     dataset: Path = typer.Argument(..., help="Folder holding labels.csv (file, label[, category, up_x, up_y, up_z])."),
     out: Path = typer.Option(..., "--out", help="Output folder (resumable: rerun into it to continue)."),
-    workers: int = typer.Option(1, "--workers", min=1, help="Objects evaluated in parallel."),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1,
+                                          help="Objects evaluated in parallel (default 1; with --executor ray: "
+                                               "the cluster's CPUs)."),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
     preset: Optional[str] = typer.Option(None, "--preset", help="paper (default), fast, reference or ci."),
     engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
@@ -149,18 +156,37 @@ def evaluate(
     timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
     limit: Optional[int] = typer.Option(None, "--limit", help="Only the first N objects."),
     render: bool = typer.Option(False, "--render", help="Render every object into OUT/renders/ (for the report)."),
+    executor: ExecutorKind = typer.Option(ExecutorKind.local, "--executor",
+                                          help="local (forked processes) or ray (a Ray cluster; see docs/ray.md)."),
+    address: Optional[str] = typer.Option(None, "--address",
+                                          help="Ray cluster: HOST:PORT, auto or ray://HOST:10001 "
+                                               "(with --executor ray; default: a local Ray)."),
 ):
     """Classify every object of a labelled set and report accuracy and functional-pose metrics."""
     _reserve_stdout()
+    import contextlib
+
     from .evaluate import evaluate as run_evaluation
     from .mesh import InputError
     from .report import summary_text
     from .settings import SettingsError
 
+    ex = None
+    if executor is ExecutorKind.ray:
+        try:
+            from .ray_executor import RayExecutor
+
+            ex = RayExecutor(address, workers=workers, timeout_s=timeout)
+        except ImportError as exc:
+            raise _fail(str(exc))
+    elif address is not None:
+        raise _fail("--address needs --executor ray")
     try:
         s = load_settings(settings_file, preset, engine, None, seed)
-        metrics = run_evaluation(dataset, out, s, workers=workers, timeout_s=timeout, progress=True, limit=limit,
-                                 render=render)
+        # Ray prints its workers' crash notices on stdout: keep stdout for the summary.
+        with contextlib.redirect_stdout(sys.stderr) if ex is not None else contextlib.nullcontext():
+            metrics = run_evaluation(dataset, out, s, workers=workers or 1, timeout_s=timeout, executor=ex,
+                                     progress=True, limit=limit, render=render)
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))
     sys.stdout.write(summary_text(metrics) + "\n")

@@ -1,0 +1,471 @@
+"""Evaluate on a Ray cluster: the :class:`~chair_imagination.evaluate.LocalExecutor` protocol on Ray.
+
+``RayExecutor(address, workers, timeout_s).map(fn, tasks, on_error)`` yields ``(task, result)``
+in completion order, exactly once per task, like the local executor, so
+:func:`chair_imagination.evaluate.evaluate` (which appends each result to ``results.jsonl`` the
+moment it arrives) runs unchanged on one machine or on many::
+
+    from chair_imagination.evaluate import evaluate
+    from chair_imagination.ray_executor import RayExecutor
+
+    evaluate("data/modelnet40", "/shared/out", Settings.preset("fast"),
+             executor=RayExecutor("10.0.0.1:6379", timeout_s=1800))
+
+Design
+------
+* **A pool of actors that live for the run.**  ``workers`` actors (one CPU each) are started
+  and each evaluates one object at a time, in its own process, for many objects in a row: the
+  imports (trimesh, scipy, pybullet, the decomposers) are paid once per worker, the physics
+  clients are kept between objects (``reuse_physics``: pybullet worlds are handed back to a pool
+  instead of disconnected; every stage starts with ``World.reset`` = ``resetSimulation``, which
+  the project already relies on for bitwise-reproducible trials in a reused world), and the
+  decomposition cache is the folder named by ``CHAIR_IMAGINATION_CACHE`` (forwarded from the
+  driver, or ``cache_dir``) or ``Settings.preprocess.cache_dir``; on a cluster make it a shared
+  path.  Each actor is recycled after ``max_tasks_per_worker`` objects (bounded memory growth).
+* **One object in flight per actor**, so the per-object clock starts when the object starts
+  (not while it queues) and a hung object can be killed without losing queued ones.
+* **Containment.**  A Python exception in ``fn`` leaves the actor alive and becomes
+  ``on_error(task, "ExcType: message")``.  A worker process that dies (SIGSEGV in C code, the OOM
+  killer, a lost node) becomes ``on_error(task, "worker died (...)")`` (after ``retries`` fresh
+  attempts, default none), and an object past ``timeout_s`` has its actor killed and becomes
+  ``on_error(task, "timed out after N s")``; either way a fresh actor takes the next object and
+  the run goes on.
+* **Exactly once.**  Every task is yielded once (a result that arrives for a task already
+  reported, e.g. from an actor that was just killed, is dropped), so the caller's
+  ``ResultStore`` never sees a duplicate; killing the driver kills its actors (they are owned by
+  the driver's job) and a rerun resumes from ``results.jsonl``.
+* **Determinism.**  Each object's verdict is a pure function of its file and settings; the
+  executor only decides where and when it runs (``tests/test_ray.py`` checks the verdicts equal
+  the local executor's).
+
+With ``address=None`` a private local Ray is started with ``workers`` CPUs (and shut down at
+the end of ``map``); an already initialised Ray (``ray.init`` by the caller) is used as it is.
+``address`` is anything ``ray.init`` takes: ``HOST:PORT`` of a cluster's head (run the driver on
+a cluster node), ``"auto"``, or ``ray://HOST:10001`` (Ray Client, driver off the cluster).
+See docs/ray.md.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Iterator
+
+__all__ = ["RayExecutor"]
+
+#: Environment variables forwarded from the driver to every worker (when set on the driver).
+FORWARDED_ENV = ("CHAIR_IMAGINATION_CACHE",)
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ImportError("the Ray executor needs the ray extra: python -m pip install -e '.[ray]'") from exc
+    return ray
+
+
+# ---------------------------------------------------------------------- the worker (actor)
+class _Worker:
+    """Lives for many objects: evaluates ``fn(task)`` in this (Ray worker) process."""
+
+    def __init__(self, fn: Callable, env: dict, reuse_physics: bool):
+        os.environ.update(env)
+        try:
+            # C libraries print to fd 1 (pybullet's "argv[0]=", V-HACD); Ray would ship it to logs.
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.close(devnull)
+        except OSError:  # pragma: no cover
+            pass
+        self._fn = fn
+        self._pool = _WorldPool.install() if reuse_physics else None
+        import chair_imagination.pipeline  # noqa: F401  - warm the imports before the first clock starts
+
+    def ready(self) -> dict:
+        import socket
+
+        return {"pid": os.getpid(), "host": socket.gethostname()}
+
+    def run(self, task) -> Any:
+        if self._pool is not None:
+            self._pool.reclaim()
+        _reset_peak_rss()
+        return self._fn(task)
+
+    def close(self) -> bool:
+        """Disconnect the pooled worlds (and delete their files) before the actor is retired."""
+        if self._pool is not None:
+            self._pool.drain()
+        return True
+
+
+def _reset_peak_rss() -> None:
+    """Linux >= 4.0: restart the peak-RSS counter, so ``peak_rss_mib`` is per object here too."""
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    except OSError:  # not Linux, or not allowed: the value is then the worker's peak so far
+        pass
+
+
+class _WorldPool:
+    """Keeps pybullet clients between objects: ``close()`` hands a world back instead of disconnecting.
+
+    Installed once per worker process by replacing ``physics.bullet.BulletWorld`` (looked up by
+    ``physics.make_world`` at each call) with a factory that returns a pooled world.  Worlds
+    are only ever handed to one user at a time; every stage begins with ``World.reset``.
+    """
+
+    _installed: "_WorldPool | None" = None
+
+    def __init__(self, cls, refresh_every: int = 25):
+        self.cls = cls
+        self.free: list = []
+        self.leased: dict[int, Any] = {}
+        # A world keeps the hull/URDF files of every object it has seen (content-addressed, in
+        # its own temp dir): really close the worlds every so often, so a worker that is later
+        # killed leaves little behind.
+        self.refresh_every = max(1, int(refresh_every))
+        self._objects = 0
+
+    @classmethod
+    def install(cls) -> "_WorldPool":
+        if cls._installed is not None:
+            return cls._installed
+        from .physics import bullet
+
+        pool = cls(bullet.BulletWorld)
+
+        def pooled_world():
+            return pool.lease()
+
+        pooled_world.__doc__ = "A pooled BulletWorld (chair_imagination.ray_executor)."
+        bullet.BulletWorld = pooled_world
+        cls._installed = pool
+        return pool
+
+    def lease(self):
+        w = self.free.pop() if self.free else self._new()
+        self.leased[id(w)] = w
+        return w
+
+    def _new(self):
+        w = self.cls()
+        pool = self
+
+        def close() -> None:  # idempotent: a second close of the same lease is a no-op
+            if pool.leased.pop(id(w), None) is not None:
+                pool.free.append(w)
+
+        w.close = close  # instance attribute: shadows BulletWorld.close for this world only
+        return w
+
+    def reclaim(self) -> None:
+        """Between objects: worlds an object forgot to close are free again."""
+        self.free.extend(self.leased.values())
+        self.leased.clear()
+        self._objects += 1
+        if self._objects % self.refresh_every == 0:
+            self.drain()
+
+    def drain(self) -> None:
+        """Really close every world (disconnect, delete its files); new ones are made on demand."""
+        worlds = self.free + list(self.leased.values())
+        self.free, self.leased = [], {}
+        for w in worlds:
+            try:
+                type(w).close(w)  # the class's close, not the pool's hand-back
+            except Exception:  # noqa: BLE001 - best effort
+                pass
+
+
+# ---------------------------------------------------------------------- the driver side
+@dataclass(eq=False)  # identity: slots are compared with `in` and index()
+class _Slot:
+    actor: Any
+    state: str = "starting"  # starting | idle | busy | dead
+    ready_ref: Any = None
+    task_ref: Any = None
+    task_index: int = -1
+    started: float = 0.0
+    created: float = field(default_factory=time.monotonic)
+    done: int = 0
+
+
+class RayExecutor:
+    """Runs one task per object on a Ray cluster through a pool of long-lived actors.
+
+    Parameters
+    ----------
+    address : str, optional
+        Ray cluster to join (``HOST:PORT``, ``"auto"``, ``ray://HOST:10001``).  ``None`` starts a
+        private local Ray with ``workers`` CPUs (unless Ray is already initialised here).
+    workers : int, optional
+        Actors (objects evaluated at once).  Default: the cluster's CPUs (at least 1), or
+        ``os.cpu_count()`` for a local Ray.  Never more than the number of tasks.
+    timeout_s : float
+        Per-object time limit, from the moment the object starts on its worker.
+    retries : int
+        Fresh attempts of an object whose worker *died* (e.g. a preempted node) before it is
+        reported; timeouts and Python errors are never retried.  Default 0 (like LocalExecutor).
+    max_tasks_per_worker : int
+        Objects an actor evaluates before it is replaced by a fresh one (0: never).
+    reuse_physics : bool
+        Keep pybullet clients between objects in a worker (see :class:`_WorldPool`).
+    cache_dir : str, optional
+        Decomposition cache for the workers (sets ``CHAIR_IMAGINATION_CACHE`` on them).
+        Default: the driver's ``CHAIR_IMAGINATION_CACHE`` if set.  ``Settings.preprocess.cache_dir``
+        takes precedence over both.
+    cpus_per_worker : float
+        Ray CPUs reserved by each actor.
+    startup_timeout_s : float
+        Give up (RuntimeError) when no worker at all could be started for this long.
+    init_kwargs : dict, optional
+        Extra keyword arguments for ``ray.init`` (e.g. ``runtime_env``, ``namespace``).
+    log_to_driver : bool
+        Stream the workers' stderr to the driver's terminal (off: it stays in Ray's log files,
+        and the command's own standard output stays clean).
+    poll_s : float
+        Longest wait between checks of the time limits.
+    """
+
+    def __init__(self, address: str | None = None, workers: int | None = None, timeout_s: float = 1800.0, *,
+                 retries: int = 0, max_tasks_per_worker: int = 100, reuse_physics: bool = True,
+                 cache_dir: str | os.PathLike | None = None, cpus_per_worker: float = 1.0,
+                 startup_timeout_s: float = 600.0, init_kwargs: dict | None = None, log_to_driver: bool = False,
+                 poll_s: float = 1.0):
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:  # fail at construction, not mid-run
+            raise ImportError("the Ray executor needs the ray extra: python -m pip install -e '.[ray]'")
+        if workers is not None and int(workers) < 1:
+            raise ValueError("workers must be at least 1")
+        if timeout_s <= 0:
+            raise ValueError("timeout_s must be positive")
+        self.address = address
+        self.workers = None if workers is None else int(workers)
+        self.timeout_s = float(timeout_s)
+        self.retries = max(0, int(retries))
+        self.max_tasks_per_worker = max(0, int(max_tasks_per_worker))
+        self.reuse_physics = bool(reuse_physics)
+        self.cache_dir = None if cache_dir is None else str(cache_dir)
+        self.cpus_per_worker = float(cpus_per_worker)
+        self.startup_timeout_s = float(startup_timeout_s)
+        self.init_kwargs = dict(init_kwargs or {})
+        self.log_to_driver = bool(log_to_driver)
+        self.poll_s = float(poll_s)
+        #: After a ``map``: counts of what happened (for logs and the benchmark).
+        self.stats: dict = {}
+
+    # ------------------------------------------------------------------ connection
+    def _connect(self, n_tasks: int) -> tuple[Any, bool, int]:
+        """(ray module, whether this call started Ray, number of workers to use)."""
+        ray = _import_ray()
+        started = False
+        if not ray.is_initialized():
+            kw = {"log_to_driver": self.log_to_driver, "configure_logging": True, "logging_level": "warning",
+                  **self.init_kwargs}
+            if self.address is None:
+                cpus = self.workers or os.cpu_count() or 1
+                kw.setdefault("num_cpus", max(1, int(round(cpus * self.cpus_per_worker))))
+                kw.setdefault("include_dashboard", False)
+                # "local": a new private instance, never a cluster found via RAY_ADDRESS or /tmp/ray.
+                ray.init(address="local", **kw)
+            else:
+                ray.init(address=self.address, **kw)
+            started = True
+        if self.workers is not None:
+            n = self.workers
+        else:
+            cpus = float(ray.cluster_resources().get("CPU", 1.0))
+            n = max(1, int(cpus // self.cpus_per_worker))
+        return ray, started, max(1, min(n, n_tasks))
+
+    def _env(self) -> dict:
+        env = {k: os.environ[k] for k in FORWARDED_ENV if os.environ.get(k)}
+        if self.cache_dir is not None:
+            env["CHAIR_IMAGINATION_CACHE"] = self.cache_dir
+        return env
+
+    # ------------------------------------------------------------------ the protocol
+    def map(self, fn: Callable, tasks: Iterable, on_error: Callable) -> Iterator:
+        """Yield ``(task, result)`` for every task, in completion order, each exactly once."""
+        tasks = list(tasks)
+        if not tasks:
+            return
+        t_start = time.monotonic()
+        ray, started_ray, n_workers = self._connect(len(tasks))
+        from ray import exceptions as rex
+
+        stats = {"workers": n_workers, "done": 0, "errors": 0, "timeouts": 0, "worker_deaths": 0,
+                 "retried": 0, "actors_started": 0, "recycled": 0,
+                 "connect_s": round(time.monotonic() - t_start, 3), "first_worker_s": None}
+        self.stats = stats
+        Actor = ray.remote(_Worker).options(num_cpus=self.cpus_per_worker, max_restarts=0, max_task_retries=0,
+                                            max_concurrency=1)
+        fn_ref = ray.put(fn)
+        env = self._env()
+        pending: deque[int] = deque(range(len(tasks)))
+        attempts = [0] * len(tasks)
+        reported = [False] * len(tasks)
+        slots: list[_Slot] = []
+        by_ref: dict = {}  # ObjectRef -> slot (the ready or task ref it is waiting on)
+        startup_failures = 0
+        last_error = ""
+        last_alive = time.monotonic()
+
+        def start_slot() -> _Slot:
+            actor = Actor.remote(fn_ref, env, self.reuse_physics)
+            slot = _Slot(actor=actor)
+            slot.ready_ref = actor.ready.remote()
+            by_ref[slot.ready_ref] = slot
+            stats["actors_started"] += 1
+            return slot
+
+        def retire(slots_: list[_Slot]) -> None:
+            """Kill these actors; idle ones first get a few seconds to clean up after themselves."""
+            closing = []
+            for slot in slots_:
+                for ref in (slot.ready_ref, slot.task_ref):
+                    if ref is not None:
+                        by_ref.pop(ref, None)
+                slot.ready_ref = slot.task_ref = None
+                if slot.state == "idle":
+                    try:
+                        closing.append(slot.actor.close.remote())
+                    except Exception:  # noqa: BLE001
+                        pass
+            if closing:
+                try:
+                    ray.wait(closing, num_returns=len(closing), timeout=10)
+                except Exception:  # noqa: BLE001
+                    pass
+            for slot in slots_:
+                slot.state = "dead"
+                try:
+                    ray.kill(slot.actor, no_restart=True)
+                except Exception:  # noqa: BLE001 - already dead
+                    pass
+
+        def replace(slot: _Slot) -> None:
+            k = slots.index(slot)
+            retire([slot])
+            slots[k] = start_slot()
+
+        def report(i: int, result) -> tuple | None:
+            if reported[i]:  # never twice: the caller appends every pair it gets
+                return None
+            reported[i] = True
+            return tasks[i], result
+
+        try:
+            for _ in range(n_workers):
+                slots.append(start_slot())
+            while pending or any(s.state == "busy" for s in slots):
+                # 1. hand out work
+                for slot in slots:
+                    if slot.state == "idle" and pending:
+                        i = pending.popleft()
+                        attempts[i] += 1
+                        slot.task_index, slot.started, slot.state = i, time.monotonic(), "busy"
+                        slot.task_ref = slot.actor.run.remote(tasks[i])
+                        by_ref[slot.task_ref] = slot
+                # 2. wait for the first result (or readiness), at most until the next deadline
+                now = time.monotonic()
+                deadlines = [s.started + self.timeout_s - now for s in slots if s.state == "busy"]
+                wait_s = max(0.01, min([self.poll_s] + deadlines))
+                ready, _ = ray.wait(list(by_ref), num_returns=1, timeout=wait_s) if by_ref else ([], [])
+                if ready:  # collect whatever else is done too, without waiting
+                    more, _ = ray.wait([r for r in by_ref if r not in ready], num_returns=len(by_ref) - len(ready),
+                                       timeout=0) if len(by_ref) > len(ready) else ([], [])
+                    ready = list(ready) + list(more)
+                out = []
+                for ref in ready:
+                    slot = by_ref.pop(ref, None)
+                    if slot is None:
+                        continue
+                    if slot.ready_ref is not None and ref == slot.ready_ref:  # an actor came up, or failed to
+                        slot.ready_ref = None
+                        try:
+                            ray.get(ref)
+                            slot.state = "idle"
+                            startup_failures = 0
+                            if stats["first_worker_s"] is None:
+                                stats["first_worker_s"] = round(time.monotonic() - t_start, 3)
+                        except Exception as exc:  # noqa: BLE001
+                            startup_failures += 1
+                            last_error = _short(exc)
+                            if startup_failures > 3 * n_workers:
+                                raise RuntimeError(f"Ray workers keep failing to start: {last_error}") from exc
+                            replace(slot)
+                        continue
+                    i = slot.task_index
+                    slot.task_ref = None
+                    try:
+                        result = ray.get(ref)
+                    except rex.RayTaskError as exc:  # fn raised: the worker is fine
+                        stats["errors"] += 1
+                        slot.state, slot.done = "idle", slot.done + 1
+                        cause = exc.cause if getattr(exc, "cause", None) is not None else exc
+                        out.append(report(i, on_error(tasks[i], f"{type(cause).__name__}: {cause}")))
+                    except Exception as exc:  # noqa: BLE001 - the worker died / the task was lost
+                        stats["worker_deaths"] += 1
+                        replace(slot)
+                        if attempts[i] <= self.retries:
+                            stats["retried"] += 1
+                            pending.appendleft(i)
+                        else:
+                            stats["errors"] += 1
+                            out.append(report(i, on_error(tasks[i], f"worker died ({_short(exc)})")))
+                    else:
+                        stats["done"] += 1
+                        slot.state, slot.done = "idle", slot.done + 1
+                        out.append(report(i, result))
+                    if slot in slots and slot.state == "idle" and self.max_tasks_per_worker \
+                            and slot.done >= self.max_tasks_per_worker and pending:
+                        stats["recycled"] += 1
+                        replace(slot)
+                # 3. time limits
+                now = time.monotonic()
+                for slot in list(slots):
+                    if slot.state == "busy" and now - slot.started > self.timeout_s:
+                        i = slot.task_index
+                        stats["timeouts"] += 1
+                        stats["errors"] += 1
+                        replace(slot)  # kills the process, whatever it is stuck in
+                        out.append(report(i, on_error(tasks[i], f"timed out after {self.timeout_s:.0f} s")))
+                # 4. a cluster that never gives us a worker
+                if any(s.state != "starting" for s in slots):
+                    last_alive = now
+                elif now - last_alive > self.startup_timeout_s:
+                    raise RuntimeError(f"no Ray worker could be started within {self.startup_timeout_s:.0f} s "
+                                       f"(free CPUs on the cluster? {last_error})")
+                for pair in out:
+                    if pair is not None:
+                        yield pair
+        finally:
+            retire(slots)
+            if started_ray:
+                try:
+                    ray.shutdown()
+                except Exception:  # noqa: BLE001
+                    pass
+
+
+def _short(exc: BaseException, limit: int = 240) -> str:
+    """One line about a Ray failure (Ray's messages run to many lines of advice)."""
+    text = " ".join(str(exc).split())
+    name = type(exc).__name__
+    for marker in ("exit detail:", "Exit detail:"):
+        k = text.find(marker)
+        if k >= 0:
+            text = text[k + len(marker):].strip()
+            break
+    k = text.find(" Some common causes")  # Ray's advice: a crash in C code, the OOM killer, ...
+    if k >= 0:
+        text = text[:k] + " (crashed, e.g. SIGSEGV, killed by the OOM killer, or its node was lost)"
+    text = f"{name}: {text}" if text else name
+    return text if len(text) <= limit else text[: limit - 3] + "..."
