@@ -264,6 +264,12 @@ class SittingSettings:
         L_sit as a fraction of the smallest OBB extent (0.1).
     drop_height_m : float
         The agent's base is released this far above the object's top (15 cm, not scaled).
+    drop_origin : {"obb_centre", "support"}
+        Where the three drop positions start (at yaw 0, before turning with the object).
+        "obb_centre" (paper): the OBB centre.  "support": the point nearest the OBB centre's
+        vertical that lies over an upward-facing surface in the sitting-height window; the same
+        point for ordinary chairs, but on a seat for objects whose centre is over empty space
+        (corner sofas, L-shaped benches).
     steps : int
         Steps per trial (reference 500; the paper gives none).
     time_step_s : float
@@ -293,8 +299,9 @@ class SittingSettings:
         Skip stable poses that cannot beat the candidate's N·H̄ even if every remaining trial
         were a correct sitting at the pose's top height (exact: the verdict cannot change).
     skip_unsupported_poses : bool
-        Skip stable poses with no upward-facing hull face (normal within 60° of vertical) in the
-        sitting-height window: the thighs of a correct sitting need support there (fast mode).
+        Skip stable poses whose top surface (what a body dropped from above lands on) has no part
+        in the sitting-height window with a slope within 60° of horizontal: the thighs of a
+        correct sitting need support there (fast mode).
     futility_stop : bool
         Run a pose's trials one drop position at a time (all yaws) and stop after a position if
         no trial so far came close to a sitting (both thighs and the back on the object, H in the
@@ -312,6 +319,7 @@ class SittingSettings:
     position_count: int = 3
     sit_offset_fraction: float = 0.1
     drop_height_m: float = 0.15
+    drop_origin: Literal["obb_centre", "support"] = "obb_centre"
     steps: int = 500
     time_step_s: float = 1.0 / 240.0
     gravity_mps2: float = 10.0

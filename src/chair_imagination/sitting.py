@@ -34,11 +34,16 @@ _CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, age
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """Which trial: stable pose index, yaw index (γ = k·2π/yaw_count), drop position index."""
+    """Which trial: stable pose index, yaw index (γ = k·2π/yaw_count), drop position index.
+
+    ``origin_xy`` is the drop origin at yaw 0 relative to the OBB centre (metres; (0, 0) is the
+    paper's; see ``SittingSettings.drop_origin``).
+    """
 
     pose_index: int
     yaw_index: int
     position_index: int
+    origin_xy: tuple = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,33 @@ def top_height_m(obj, R_world_obb: np.ndarray, com_height_m: float) -> float:
     return float(com_height_m + pts[:, 2].max())
 
 
+def _upward_triangles(obj, R_world_obb: np.ndarray, com_height_m: float, min_normal_z: float = 0.5):
+    """World triangles (t, 3, 3) of the hulls whose normal is within 60° of vertical."""
+    R = np.asarray(R_world_obb)
+    out = []
+    for v, f in obj.hulls:
+        w = (np.asarray(v) - obj.com_obb_m) @ R.T
+        w[:, 2] += com_height_m
+        tri = w[np.asarray(f)]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        up = n[:, 2] >= min_normal_z * np.maximum(np.linalg.norm(n, axis=1), 1e-15)
+        out.append(tri[up])
+    return np.concatenate(out) if out else np.zeros((0, 3, 3))
+
+
+def support_origin_xy(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float) -> np.ndarray:
+    """A drop origin over a patch of seat-like top surface, as near the OBB centre as possible.
+
+    (0, 0), the paper's origin, whenever the OBB centre is over one (ordinary chairs); see
+    :func:`chair_imagination.support.support_origin`.  Relative to the world z axis of a trial at
+    yaw 0.
+    """
+    from .support import support_origin, top_surface
+
+    tri = _upward_triangles(obj, R_world_obb, com_height_m, min_normal_z=1e-9)
+    return support_origin(top_surface(tri), lo_m, hi_m)
+
+
 def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     """Object orientation and COM position, and the agent's base position, of one trial.
 
@@ -109,6 +141,77 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     top = top_height_m(obj, R, pose.com_height_m)
     l_sit = s.sit_offset_fraction * float(np.min(obj.extents_m))
     base = np.array([spec.position_index * l_sit, 0.0, top + s.drop_height_m])
+    ox, oy = spec.origin_xy
+    if ox or oy:
+        c, si = np.cos(gamma), np.sin(gamma)
+        base[:2] += [c * ox - si * oy, si * ox + c * oy]
+    return R, com, base
+
+
+def can_support(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float) -> bool:
+    """Whether the object's top surface (as a body dropped from above meets it) has any part in
+    the sitting-height window [lo, hi] with a slope within 60° of horizontal.
+
+    A correct sitting rests the thighs on the object at a height H in (H_min, H_max); at rest they
+    need a support surface there (friction 1 holds nothing steeper than 45°), and a body dropped
+    from above reaches only the top surface.  A standing refrigerator or floor lamp (top above
+    H_max) or a lying rug (top below H_min) cannot produce one.
+    """
+    from .support import top_surface
+
+    return bool(top_surface(_upward_triangles(obj, R_world_obb, com_height_m, 1e-9)).supporting(lo_m, hi_m).any())
+
+
+def _upward_triangles(obj, R_world_obb: np.ndarray, com_height_m: float, min_normal_z: float = 0.5):
+    """World triangles (t, 3, 3) of the hulls whose normal is within 60° of vertical."""
+    R = np.asarray(R_world_obb)
+    out = []
+    for v, f in obj.hulls:
+        w = (np.asarray(v) - obj.com_obb_m) @ R.T
+        w[:, 2] += com_height_m
+        tri = w[np.asarray(f)]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        up = n[:, 2] >= min_normal_z * np.maximum(np.linalg.norm(n, axis=1), 1e-15)
+        out.append(tri[up])
+    return np.concatenate(out) if out else np.zeros((0, 3, 3))
+
+
+def support_origin_xy(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float) -> np.ndarray:
+    """A drop origin over a patch of seat-like top surface, as near the OBB centre as possible.
+
+    (0, 0), the paper's origin, whenever the OBB centre is over one (ordinary chairs); see
+    :func:`chair_imagination.support.support_origin`.  Relative to the world z axis of a trial at
+    yaw 0.
+    """
+    from .support import support_origin, top_surface
+
+    tri = _upward_triangles(obj, R_world_obb, com_height_m, min_normal_z=1e-9)
+    return support_origin(top_surface(tri), lo_m, hi_m)
+
+
+def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
+    """Object orientation and COM position, and the agent's base position, of one trial.
+
+    Returns
+    -------
+    R_world_obb : (3, 3) float
+    com_position_m : (3,) float
+        The OBB centre lies on the world z axis; the COM at the pose's resting height.
+    agent_base_m : (3,) float
+        (position_index·L_sit, 0, top + drop_height).
+    """
+    roll, pitch = pose.roll_pitch
+    gamma = yaw_of(spec.yaw_index, s)
+    R = R_from_euler(roll, pitch, gamma)
+    com_xy = (R @ obj.com_obb_m)[:2]
+    com = np.array([com_xy[0], com_xy[1], pose.com_height_m])
+    top = top_height_m(obj, R, pose.com_height_m)
+    l_sit = s.sit_offset_fraction * float(np.min(obj.extents_m))
+    base = np.array([spec.position_index * l_sit, 0.0, top + s.drop_height_m])
+    ox, oy = spec.origin_xy
+    if ox or oy:
+        c, si = np.cos(gamma), np.sin(gamma)
+        base[:2] += [c * ox - si * oy, si * ox + c * oy]
     return R, com, base
 
 
@@ -267,9 +370,9 @@ class TrialRunner:
         self.close()
 
 
-def trial_specs(pose_index: int, s: SittingSettings) -> list[TrialSpec]:
+def trial_specs(pose_index: int, s: SittingSettings, origin_xy=(0.0, 0.0)) -> list[TrialSpec]:
     """The yaw_count × position_count trials of one pose, yaw-major."""
-    return [TrialSpec(pose_index, k, j) for k in range(s.yaw_count) for j in range(s.position_count)]
+    return [TrialSpec(pose_index, k, j, tuple(origin_xy)) for k in range(s.yaw_count) for j in range(s.position_count)]
 
 
 
@@ -325,9 +428,8 @@ def _run_specs(specs: list[TrialSpec], reps: list[int], s: SittingSettings, runn
     from dataclasses import replace
 
     run = [sp for sp in specs if reps[sp.yaw_index] == sp.yaw_index]
-    run += [TrialSpec(sp.pose_index, reps[sp.yaw_index], sp.position_index) for sp in specs
-            if reps[sp.yaw_index] != sp.yaw_index
-            and TrialSpec(sp.pose_index, reps[sp.yaw_index], sp.position_index) not in specs]
+    run += [replace(sp, yaw_index=reps[sp.yaw_index]) for sp in specs
+            if reps[sp.yaw_index] != sp.yaw_index and replace(sp, yaw_index=reps[sp.yaw_index]) not in specs]
     run = list(dict.fromkeys(run))
     done = {(t.spec.yaw_index, t.spec.position_index): t for t in runner.run(run)}
     out = []
@@ -382,17 +484,23 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
-        if s.skip_unsupported_poses and not support_faces_in_window(
+        if s.skip_unsupported_poses and not can_support(
                 obj, poses[k].R_world_obb, poses[k].com_height_m, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M):
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
         reps = _yaw_representatives(obj, poses[k], s)
+        origin = (0.0, 0.0)
+        if s.drop_origin == "support":
+            roll, pitch = poses[k].roll_pitch
+            o = support_origin_xy(obj, R_from_euler(roll, pitch, 0.0), poses[k].com_height_m,
+                                  a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+            origin = (round(float(o[0]), 9), round(float(o[1]), 9))
         trials, scores = [], []
         status = "evaluated"
         # Position-major chunks (all yaws at one drop position), so that the futility stop can
         # decide after whole chunks: the same decision for any number of workers.
         for j in range(s.position_count):
-            chunk = [TrialSpec(k, y, j) for y in range(s.yaw_count)]
+            chunk = [TrialSpec(k, y, j, origin) for y in range(s.yaw_count)]
             got = _run_specs(chunk, reps, s, runner)
             trials += got
             scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,

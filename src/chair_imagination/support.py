@@ -1,0 +1,126 @@
+"""Where could a body dropped from above come to sit?  A height map of an object's top surface.
+
+Seen from above, a body dropped onto the object lands on its *top surface*: at each point of the
+floor plan, the highest point of the collision hulls there.  This module rasterises that surface
+from the hulls (the upper boundary of a convex hull is made of its upward-facing faces) and marks
+the cells where it could carry a seated body: a surface height in the sitting-height window and
+a slope within 60° of horizontal.
+
+Frames: world axes of a trial at yaw 0 with the object's OBB centre on the z axis and its COM
+at its resting height; metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["TopSurface", "top_surface", "support_origin"]
+
+
+@dataclass(frozen=True)
+class TopSurface:
+    """The rasterised top surface.
+
+    Attributes
+    ----------
+    x0, y0 : float
+        World position of the centre of cell (0, 0).
+    cell_m : float
+        Cell size.
+    height_m : (nx, ny) float
+        Height of the top surface (NaN where no hull is above the floor plan cell).
+    normal_z : (nx, ny) float
+        z component of the unit normal of the face that forms the top there.
+    """
+
+    x0: float
+    y0: float
+    cell_m: float
+    height_m: np.ndarray
+    normal_z: np.ndarray
+
+    def centres(self) -> tuple[np.ndarray, np.ndarray]:
+        nx, ny = self.height_m.shape
+        return (self.x0 + self.cell_m * np.arange(nx)[:, None] + 0 * np.arange(ny)[None, :],
+                self.y0 + self.cell_m * np.arange(ny)[None, :] + 0 * np.arange(nx)[:, None])
+
+    def supporting(self, lo_m: float, hi_m: float, min_normal_z: float = 0.5) -> np.ndarray:
+        """Cells whose top could carry a seated body: height in [lo, hi], slope ≤ 60°."""
+        h = self.height_m
+        with np.errstate(invalid="ignore"):
+            return np.isfinite(h) & (h >= lo_m) & (h <= hi_m) & (self.normal_z >= min_normal_z)
+
+
+def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface:
+    """Rasterise the top surface of convex hulls given as world triangles (t, 3, 3).
+
+    Only triangles facing up (normal z > 0) can form the top; each is scan-converted onto the
+    cell centres it covers, keeping the highest.
+    """
+    tri = np.asarray(triangles_world, float).reshape(-1, 3, 3)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    keep = (n[:, 2] > 1e-12) & (norm > 1e-15)
+    tri, nz = tri[keep], (n[keep, 2] / norm[keep])
+    if not len(tri):
+        return TopSurface(0.0, 0.0, cell_m, np.full((1, 1), np.nan), np.zeros((1, 1)))
+    lo = tri[:, :, :2].reshape(-1, 2).min(axis=0)
+    hi = tri[:, :, :2].reshape(-1, 2).max(axis=0)
+    nx = int(np.ceil((hi[0] - lo[0]) / cell_m)) + 1
+    ny = int(np.ceil((hi[1] - lo[1]) / cell_m)) + 1
+    height = np.full((nx, ny), -np.inf)
+    normal = np.zeros((nx, ny))
+    for t, tz in zip(tri, nz):
+        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = t
+        i0 = max(int(np.floor((min(ax, bx, cx) - lo[0]) / cell_m)), 0)
+        i1 = min(int(np.ceil((max(ax, bx, cx) - lo[0]) / cell_m)), nx - 1)
+        j0 = max(int(np.floor((min(ay, by, cy) - lo[1]) / cell_m)), 0)
+        j1 = min(int(np.ceil((max(ay, by, cy) - lo[1]) / cell_m)), ny - 1)
+        if i1 < i0 or j1 < j0:
+            continue
+        px = lo[0] + cell_m * np.arange(i0, i1 + 1)[:, None]
+        py = lo[1] + cell_m * np.arange(j0, j1 + 1)[None, :]
+        det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+        if abs(det) < 1e-18:
+            continue
+        l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
+        l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
+        l3 = 1.0 - l1 - l2
+        inside = (l1 >= -1e-9) & (l2 >= -1e-9) & (l3 >= -1e-9)
+        if not inside.any():
+            continue
+        z = l1 * az + l2 * bz + l3 * cz
+        block = height[i0:i1 + 1, j0:j1 + 1]
+        nblock = normal[i0:i1 + 1, j0:j1 + 1]
+        better = inside & (z > block)
+        block[better] = z[better]
+        nblock[better] = tz
+    height[~np.isfinite(height)] = np.nan
+    return TopSurface(float(lo[0]), float(lo[1]), cell_m, height, normal)
+
+
+def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_m: float = 0.15) -> np.ndarray:
+    """The point nearest the z axis (x-y) that lies well inside a seat-like top surface.
+
+    "Well inside": at least ``depth_m`` (or 80 % of the deepest available) from the edge of the
+    supporting region, so that a body lands on a surface rather than on a rim.  Returns (0, 0)
+    when the z axis itself is over a supporting cell (ordinary chairs: the paper's origin) or
+    when nothing supports.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    ok = surface.supporting(lo_m, hi_m)
+    if not ok.any():
+        return np.zeros(2)
+    i0 = int(round(-surface.x0 / surface.cell_m))
+    j0 = int(round(-surface.y0 / surface.cell_m))
+    if 0 <= i0 < ok.shape[0] and 0 <= j0 < ok.shape[1] and ok[i0, j0]:
+        return np.zeros(2)
+    depth = distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1] * surface.cell_m
+    good = depth >= min(depth_m, 0.8 * float(depth.max()))
+    X, Y = surface.centres()
+    d2 = np.where(good, X * X + Y * Y, np.inf)
+    i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
+    return np.array([X[i, j], Y[i, j]])

@@ -1,0 +1,42 @@
+"""Top-surface height map and the support drop origin (pure geometry)."""
+
+import numpy as np
+import trimesh
+
+from chair_imagination.support import support_origin, top_surface
+
+
+def _box_tris(extents, center):
+    b = trimesh.creation.box(extents)
+    b.apply_translation(center)
+    return b.vertices[b.faces]
+
+
+def test_top_surface_of_a_box_is_its_top_face():
+    ts = top_surface(_box_tris([0.4, 0.6, 0.45], [0, 0, 0.225]), cell_m=0.02)
+    h = ts.height_m[np.isfinite(ts.height_m)]
+    np.testing.assert_allclose(h, 0.45, atol=1e-9)
+    assert np.isfinite(ts.height_m).sum() >= 0.9 * (0.4 / 0.02) * (0.6 / 0.02)
+
+
+def test_origin_stays_at_centre_over_a_seat():
+    ts = top_surface(_box_tris([0.5, 0.5, 0.45], [0, 0, 0.225]))
+    np.testing.assert_array_equal(support_origin(ts, 0.1, 1.3), [0.0, 0.0])
+
+
+def test_origin_moves_into_an_l_shaped_seat():
+    # Two seat blocks forming an L around an empty corner at the origin.
+    tris = np.concatenate([_box_tris([2.0, 0.7, 0.45], [0.4, -0.75, 0.225]),
+                           _box_tris([0.7, 2.0, 0.45], [-0.75, 0.4, 0.225])])
+    o = support_origin(top_surface(tris), 0.1, 1.3)
+    assert np.hypot(*o) > 0.3
+    # well inside one of the blocks (15 cm from its edges)
+    in_a = abs(o[1] + 0.75) <= 0.35 - 0.15 + 0.02 and -0.6 <= o[0] <= 1.4
+    in_b = abs(o[0] + 0.75) <= 0.35 - 0.15 + 0.02 and -0.6 <= o[1] <= 1.4
+    assert in_a or in_b
+
+
+def test_no_support_in_window_keeps_centre():
+    ts = top_surface(_box_tris([0.4, 0.4, 1.8], [0, 0, 0.9]))  # a refrigerator: top at 1.8 m
+    np.testing.assert_array_equal(support_origin(ts, 0.1, 1.3), [0.0, 0.0])
+    assert not ts.supporting(0.1, 1.3).any()
