@@ -32,7 +32,7 @@ from urllib.parse import unquote
 import numpy as np
 import trimesh
 
-__all__ = ["InputError", "UNITS_M", "SUPPORTED_SUFFIXES", "MAX_FILE_BYTES", "load_mesh", "validate_mesh",
+__all__ = ["InputError", "UNITS_M", "SUPPORTED_SUFFIXES", "MAX_FILE_BYTES", "MAX_FACES", "load_mesh", "validate_mesh",
            "mesh_from_arrays"]
 
 #: Metres per unit.
@@ -42,6 +42,12 @@ SUPPORTED_SUFFIXES = (".obj", ".off", ".stl", ".ply", ".glb", ".gltf")
 
 #: Largest file accepted (bytes); beyond it loading alone would take minutes and gigabytes.
 MAX_FILE_BYTES = 1 << 30
+
+#: Most faces accepted (counted from the file's header, or its face lines, before loading).
+#: Loading takes about 0.8 KB of memory per face at its peak (docs/input-limits.md), so the limit
+#: keeps a load under ~4 GiB; meshes above 100k faces are simplified before use anyway.
+MAX_FACES = 5_000_000
+_BYTES_PER_FACE = 800
 
 _FORMAT = {".obj": "OBJ", ".off": "OFF", ".stl": "STL", ".ply": "PLY", ".glb": "GLB", ".gltf": "GLTF"}
 
@@ -80,12 +86,17 @@ _GLTF_COMPONENT_BYTES = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}
 _HEAD_BYTES = 1 << 16
 
 
+def _a(fmt: str) -> str:
+    """The article before a format's name as it is read out ("an OBJ", "an STL", "a PLY")."""
+    return "an" if fmt[0] in "AEFHILMNORSX" else "a"
+
+
 class InputError(ValueError):
     """The input mesh cannot be used.  ``str(err)`` is a one-line message naming the file."""
 
     def __init__(self, message: str):
-        # One line, always: loaders' messages can carry newlines or control characters.
-        super().__init__(" ".join(str(message).split()))
+        # One line, always: loaders' messages (and file names) can carry line breaks.
+        super().__init__(re.sub(r"\s*[\r\n\v\f\x85\u2028\u2029]+\s*", " ", str(message)).strip())
 
 
 def load_mesh(
@@ -168,6 +179,8 @@ def load_mesh(
         _sniff(head, size, suffix, name)
         loaded = _read(p, suffix, name, size, head)
         mesh = _as_single_mesh(loaded, name, _FORMAT[suffix])
+        if suffix != ".obj" and suffix != ".off":
+            _check_float32_precision(mesh, name)
         factor = UNITS_M[units] * float(scale)
         if factor != 1.0:
             mesh.apply_scale(factor)
@@ -236,6 +249,32 @@ def validate_mesh(mesh: trimesh.Trimesh, name: str) -> None:
         raise InputError(f"{name}: flat (all faces lie in one plane): no volume")
 
 
+def _check_float32_precision(mesh: trimesh.Trimesh, name: str) -> None:
+    """Binary formats store 32-bit floats: far from the origin they cannot resolve a small object.
+
+    (Georeferenced scans are the usual case.)  Rejected when the float32 spacing at the largest
+    coordinate exceeds 1% of the object's size; meshes whose coordinates are not float32 values
+    (read from doubles) are left alone.
+    """
+    v = np.asarray(mesh.vertices)
+    if not len(v) or not np.all(np.isfinite(v)):
+        return
+    far = float(np.abs(v).max())
+    size = float(np.ptp(v, axis=0).max())
+    spacing = float(np.spacing(np.float32(far)))
+    if size > 0 and spacing > 0.01 * size and np.array_equal(v, v.astype(np.float32).astype(np.float64)):
+        raise InputError(f"{name}: coordinates are up to {far:.4g} units from the origin but the object is "
+                         f"only {size:.3g} across: the file's 32-bit floats resolve just {spacing:.2g} there, "
+                         f"so the shape is lost; re-export it centred near the origin")
+
+
+def _check_face_count(n_faces: int, name: str) -> None:
+    if n_faces > MAX_FACES:
+        raise InputError(f"{name}: {n_faces:,} faces, above the limit of {MAX_FACES:,} (loading would need about "
+                         f"{n_faces * _BYTES_PER_FACE / 2**30:.0f} GiB of memory); simplify the mesh first, e.g. "
+                         f"with Blender's Decimate modifier or MeshLab's quadric edge collapse")
+
+
 # ---------------------------------------------------------------------- sniffing
 def _sniff(head: bytes, size: int, suffix: str, name: str) -> None:
     """Reject files whose content is not what their extension says."""
@@ -253,11 +292,11 @@ def _sniff(head: bytes, size: int, suffix: str, name: str) -> None:
         raise InputError(f"{name}: cannot parse as {fmt}: the file is {what}, not a mesh file")
     actual = _detect_format(head, size)
     if actual is not None and actual != suffix:
-        raise InputError(f"{name}: cannot parse as {fmt}: the content is a{'n' if actual == '.off' else ''} "
-                         f"{_FORMAT[actual]} file; rename it to {Path(name).stem}{actual}")
+        raise InputError(f"{name}: cannot parse as {fmt}: the content is {_a(_FORMAT[actual])} {_FORMAT[actual]} "
+                         f"file; rename it to {Path(name).stem}{actual}")
     if suffix in (".obj", ".off", ".gltf") and b"\0" in head and not head.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise InputError(f"{name}: cannot parse as {fmt}: the file holds binary data, but {fmt} is a text "
-                         f"format (corrupt, or not a{'n' if fmt[0] in 'AEIOU' else ''} {fmt} file)")
+                         f"format (corrupt, or not {_a(fmt)} {fmt} file)")
 
 
 def _detect_format(head: bytes, size: int) -> str | None:
@@ -298,17 +337,25 @@ def _read(p: Path, suffix: str, name: str, size: int, head: bytes):
             elif suffix == ".ply":
                 data = p.read_bytes()
                 header = _ply_header(data, name)
+                cleaned = _clean_ply_header(data, header)
+                if cleaned is not data:
+                    data, header = cleaned, _ply_header(cleaned, name)
                 if header["format"] == "ascii":
                     _check_ply_ascii(data, header, name)
-                else:
-                    try:
-                        return trimesh.load(io.BytesIO(data), file_type="ply", process=False)
-                    except (MemoryError, RecursionError):
+                n_faces = next(e["count"] for e in header["elements"] if e["name"] == "face")
+                if header["format"] == "ascii" or len(data) - header["offset"] >= 13 * n_faces:
+                    _check_face_count(n_faces, name)  # (a binary file too short for them is truncated)
+                try:
+                    return trimesh.load(io.BytesIO(data), file_type="ply", process=False)
+                except (MemoryError, RecursionError):
+                    raise
+                except Exception:  # noqa: BLE001 - binary: e.g. faces that mix polygon sizes
+                    if header["format"] == "ascii":
                         raise
-                    except Exception:  # noqa: BLE001 - e.g. faces that mix polygon sizes
-                        return _read_ply_binary(data, header, name)
+                    return _read_ply_binary(data, header, name)
             elif suffix == ".obj":
                 data = p.read_bytes()
+                _check_face_count(data.count(b"\nf ") + data.startswith(b"f "), name)
                 fixed = _check_obj(data, name)
                 if fixed is not None:
                     resolver = trimesh.resolvers.FilePathResolver(source)
@@ -350,8 +397,7 @@ def _explain(exc: BaseException, fmt: str) -> str:
 def _as_single_mesh(loaded, name: str, fmt: str = "mesh") -> trimesh.Trimesh:
     if isinstance(loaded, trimesh.Scene):
         if len(loaded.geometry) == 0:
-            raise InputError(f"{name}: no mesh data found in the file (is it really a{'n' if fmt[0] in 'AEIOU' else ''}"
-                             f" {fmt} file?)")
+            raise InputError(f"{name}: no mesh data found in the file (is it really {_a(fmt)} {fmt} file?)")
         # dump() applies every node's transform; point clouds and paths are dropped.
         parts = [g for g in loaded.dump(concatenate=False) if isinstance(g, trimesh.Trimesh)]
         parts = [g for g in parts if len(g.faces) > 0]
@@ -393,30 +439,70 @@ def _as_single_mesh(loaded, name: str, fmt: str = "mesh") -> trimesh.Trimesh:
 
 # ---------------------------------------------------------------------- OBJ
 def _check_obj(data: bytes, name: str) -> bytes | None:
-    """Checks trimesh's OBJ reader lacks; returns repaired bytes (old Mac line ends) or None."""
-    fixed = None
+    """Checks trimesh's OBJ reader lacks; returns repaired bytes or None when nothing needed repair.
+
+    Repaired (trimesh would read nothing or garbage): UTF-16 text, classic Mac OS line ends
+    (CR only), tabs as separators, indented lines.
+    """
+    original = data
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            data = data.decode("utf-16").encode("utf-8")
+        except UnicodeDecodeError:
+            raise InputError(f"{name}: cannot parse as OBJ: the UTF-16 text is corrupt") from None
     if b"\n" not in data and b"\r" in data:
-        data = fixed = data.replace(b"\r", b"\n")  # classic Mac OS line ends: one line otherwise
-    a = np.frombuffer(data, dtype=np.uint8)
-    if len(a) < 3:
-        return fixed
-    # A face index 0 (OBJ counts from 1): trimesh would silently take it as vertex 1.
-    prev, cur, nxt = a[:-2], a[1:-1], a[2:]
-    hit = (cur == 48) & ((prev == 32) | (prev == 9)) & (
-        (nxt == 32) | (nxt == 9) | (nxt == 47) | (nxt == 10) | (nxt == 13))
-    cand = np.flatnonzero(hit) + 1
-    if a[-1] == 48 and a[-2] in (32, 9):
-        cand = np.append(cand, len(a) - 1)
-    if len(cand):
-        newlines = np.flatnonzero(a == 10)
-        k = np.searchsorted(newlines, cand)
-        starts = np.where(k > 0, newlines[np.maximum(k - 1, 0)] + 1, 0)
-        is_face = (a[starts] == ord("f")) & np.isin(a[np.minimum(starts + 1, len(a) - 1)], (32, 9))
-        if is_face.any():
-            line = int(k[np.argmax(is_face)]) + 1
-            raise InputError(f"{name}: cannot parse as OBJ: line {line} has the face index 0, but OBJ "
-                             f"vertex indices start at 1 (corrupt file)")
+        data = data.replace(b"\r", b"\n")  # classic Mac OS line ends: one line otherwise
+    if b"\t" in data:
+        data = data.replace(b"\t", b" ")  # tabs are blanks in OBJ; trimesh wants spaces
+    if data.startswith(b" ") or b"\n " in data:
+        data = re.sub(rb"(?m)^ +", b"", data)  # indented lines
+    if re.search(rb"(?m)^v +-?\d+,\d+ +-?\d+,\d", data[:1 << 16]):
+        raise InputError(f"{name}: cannot parse as OBJ: the numbers use decimal commas (like 0,5); OBJ needs "
+                         f"decimal points (re-export with a '.' decimal separator)")
+    fixed = data if data is not original else None
+    line = _find_face_index_zero(data)
+    if line is not None:
+        raise InputError(f"{name}: cannot parse as OBJ: line {line} has the face index 0, but OBJ vertex "
+                         f"indices start at 1 (corrupt file)")
     return fixed
+
+
+def _find_face_index_zero(data: bytes, chunk: int = 1 << 24) -> int | None:
+    """Line number (1-based) of the first ``f`` line with a vertex index 0, or None.
+
+    Vectorised over chunks of the file: a '0' that starts a token (after a blank) and ends the
+    vertex index (before a blank, '/' or the line end), on a line that starts with ``f``.
+    """
+    if not any(t in data for t in (b" 0 ", b" 0/", b" 0\n", b" 0\r", b"\t0")) and not data.endswith(b" 0"):
+        return None  # the common case, found at memchr speed
+    a = np.frombuffer(data, dtype=np.uint8)
+    n = len(a)
+    lines_before, last_newline = 0, -1
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        cur = a[lo:hi]
+        prev = np.empty_like(cur)
+        prev[0] = a[lo - 1] if lo else 10
+        prev[1:] = cur[:-1]
+        nxt = np.empty_like(cur)
+        nxt[-1] = a[hi] if hi < n else 10
+        nxt[:-1] = cur[1:]
+        hit = (cur == 48) & ((prev == 32) | (prev == 9))
+        hit &= (nxt == 32) | (nxt == 9) | (nxt == 47) | (nxt == 10) | (nxt == 13)
+        newlines = np.flatnonzero(cur == 10)
+        cand = np.flatnonzero(hit)
+        if len(cand):
+            k = np.searchsorted(newlines, cand)
+            after = newlines[np.maximum(k - 1, 0)] + 1 + lo if len(newlines) else np.zeros_like(k)
+            starts = np.where(k > 0, after, last_newline + 1)
+            second = a[np.minimum(starts + 1, n - 1)]
+            is_face = (a[starts] == ord("f")) & ((second == 32) | (second == 9))
+            if is_face.any():
+                return lines_before + int(k[np.argmax(is_face)]) + 1
+        lines_before += len(newlines)
+        if len(newlines):
+            last_newline = lo + int(newlines[-1])
+    return None
 
 
 # ---------------------------------------------------------------------- OFF
@@ -458,6 +544,7 @@ def _read_off(data: bytes, name: str) -> trimesh.Trimesh:
     if have > nv + nf:
         raise InputError(f"{name}: cannot parse as OFF: the file has {have - nv - nf} more data lines than "
                          f"its header declares ({nv} vertices, {nf} faces): the header is wrong")
+    _check_face_count(nf, name)
     v = _off_vertices(lines[start:start + nv], name)
     faces = _off_faces(lines[start + nv:start + nv + nf], name)
     if len(faces) and (faces.min() < 0 or faces.max() >= nv):
@@ -528,6 +615,7 @@ def _check_stl(p: Path, size: int, head: bytes, name: str) -> None:
     if n is not None and size == 84 + 50 * n:
         if n == 0:
             raise InputError(f"{name}: cannot parse as STL: a binary STL with 0 triangles (no faces)")
+        _check_face_count(n, name)
         return  # consistent binary STL
     is_text = head.lstrip()[:5].lower() == b"solid" and b"\0" not in head
     if not is_text:
@@ -546,6 +634,7 @@ def _check_stl(p: Path, size: int, head: bytes, name: str) -> None:
     facets = data.count(b"endfacet")
     if facets == 0:
         raise InputError(f"{name}: cannot parse as STL: the ASCII STL holds no facets (no faces)")
+    _check_face_count(facets, name)
     vertices = data.count(b"vertex")
     if vertices != 3 * facets:
         raise InputError(f"{name}: cannot parse as STL: {facets} facets with {vertices} vertices; each facet "
@@ -604,8 +693,19 @@ def _ply_header(data: bytes, name: str) -> dict:
     return {"format": fmt, "elements": elements, "offset": m.end()}
 
 
+def _clean_ply_header(data: bytes, header: dict) -> bytes:
+    """Drop blank lines from the header (trimesh's reader fails on them); the data stay as they are."""
+    head = data[:header["offset"]]
+    lines = head.splitlines(keepends=True)
+    kept = [ln for ln in lines if ln.strip()]
+    if len(kept) == len(lines):
+        return data
+    return b"".join(kept) + data[header["offset"]:]
+
+
 def _ply_counts(header: dict) -> str:
-    return ", ".join(f"{e['count']} {e['name']}" for e in header["elements"])
+    plural = {"vertex": "vertices", "face": "faces"}
+    return ", ".join(f"{e['count']} {plural.get(e['name'], e['name'] + ' elements')}" for e in header["elements"])
 
 
 def _check_ply_ascii(data: bytes, header: dict, name: str) -> None:
@@ -785,12 +885,18 @@ def _check_gltf_doc(doc, p: Path, fmt: str, bin_len, name: str) -> None:
         if need > int(views[v]["byteLength"]):
             raise InputError(f"{bad}: accessor {i} ({count} items) reads past the end of its data (corrupt "
                              f"file, or its counts are wrong)")
-    n_acc = len(doc.get("accessors") or [])
+    accessors = doc.get("accessors") or []
+    n_faces = 0
     for m, mesh in enumerate(meshes):
         for prim in mesh.get("primitives") or []:
             refs = list((prim.get("attributes") or {}).values()) + ([prim["indices"]] if "indices" in prim else [])
-            if any(not 0 <= int(r) < n_acc for r in refs):
+            if any(not 0 <= int(r) < len(accessors) for r in refs):
                 raise InputError(f"{bad}: mesh {m} refers to vertex data that does not exist (corrupt file)")
+            if prim.get("mode", 4) in (4, 5, 6):
+                corners = prim["indices"] if "indices" in prim else (prim.get("attributes") or {}).get("POSITION")
+                if corners is not None:
+                    n_faces += int(accessors[int(corners)].get("count", 0)) // 3
+    _check_face_count(n_faces, name)  # (instanced nodes aside)
     nodes = doc.get("nodes") or []
     for i, node in enumerate(nodes):
         if "mesh" in node and not 0 <= int(node["mesh"]) < len(meshes):

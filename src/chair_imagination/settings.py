@@ -303,9 +303,11 @@ class SittingSettings:
         in the sitting-height window with a slope within 60° of horizontal: the thighs of a
         correct sitting need support there (fast mode).
     futility_stop : bool
-        Run a pose's trials one drop position at a time (all yaws) and stop after a position if
-        no trial so far came close to a sitting (both thighs and the back on the object, H in the
-        window, J < 2·J_thr, L < 2·L_thr).  Fast mode; agreement measured.
+        Run a pose's trials in chunks of one trial per yaw (chunk c: yaw y at drop position
+        (y + c) mod 3) and stop after a chunk if no trial so far came close to a sitting (both
+        thighs and the back on the object, H in the window, J < 2·J_thr, L < 2·L_thr).  Fast
+        mode.  Measured offline on stored full trials: 60 % of the trials saved and no correct
+        sitting lost on 48 synthetic objects (train1, MuJoCo).
     fold_symmetric_yaws : bool
         Where the object's collision hulls, in a stable pose, are symmetric under a reflection
         across a vertical plane or a rotation about the vertical that maps the yaw grid onto

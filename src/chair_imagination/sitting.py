@@ -497,10 +497,11 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             origin = (round(float(o[0]), 9), round(float(o[1]), 9))
         trials, scores = [], []
         status = "evaluated"
-        # Position-major chunks (all yaws at one drop position), so that the futility stop can
-        # decide after whole chunks: the same decision for any number of workers.
+        # Chunks of one trial per yaw, cycling the drop position with the yaw (chunk c runs yaw
+        # y at position (y + c) mod P), so each chunk samples every yaw and every position; the
+        # futility stop decides between whole chunks: the same decision for any worker count.
         for j in range(s.position_count):
-            chunk = [TrialSpec(k, y, j, origin) for y in range(s.yaw_count)]
+            chunk = [TrialSpec(k, y, (y + j) % s.position_count, origin) for y in range(s.yaw_count)]
             got = _run_specs(chunk, reps, s, runner)
             trials += got
             scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
@@ -509,6 +510,10 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
                     and not any(_near_sitting(sc, a) for sc in scores)):
                 status = "abandoned"
                 break
+        # Report trials in the canonical (yaw, position) order whatever the chunking.
+        order_idx = sorted(range(len(trials)), key=lambda i: (trials[i].spec.yaw_index, trials[i].spec.position_index))
+        trials = [trials[i] for i in order_idx]
+        scores = [scores[i] for i in order_idx]
         ps = affordance.pose_score(scores)
         best = None
         for i, sc in enumerate(scores):
