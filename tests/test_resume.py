@@ -1,0 +1,276 @@
+"""Issue 7 in batches: a broken object, a crashed or hung worker costs only that object, and a
+killed evaluation resumes without losing or duplicating anything.
+
+Cheap objects only: toy-size (7 cm) synthetic furniture, whose stable poses all lie below the
+sitting-height window, so the ci preset skips their sitting trials (under a second each), plus one
+30 cm L-shaped post (two poses with sitting trials, about 8 s) that keeps a run going long enough
+to be killed in the middle.
+"""
+
+from __future__ import annotations
+
+import csv
+import faulthandler
+import json
+import multiprocessing
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from chair_imagination import evaluate as evaluate_mod
+from chair_imagination.evaluate import LocalExecutor
+from chair_imagination.settings import Settings
+from chair_imagination.synthetic import make_object
+
+CI = Settings.preset("ci")
+KILL_SEED = 20240607
+
+
+# ---------------------------------------------------------------------- a cheap dataset
+def toy(kind: str, seed: int, size_m: float = 0.07) -> trimesh.Trimesh:
+    """A synthetic object scaled so that its largest extent is ``size_m`` (canonical z-up pose)."""
+    mesh, _ = make_object(kind, np.random.default_rng(seed))
+    mesh.apply_scale(size_m / mesh.extents.max())
+    return mesh
+
+
+def l_post(a=0.07, b=0.06, t=0.03, h=0.3) -> trimesh.Trimesh:
+    """A closed L-section post: one non-convex part (V-HACD) that stands up in two poses."""
+    poly = [(0, 0), (a, 0), (a, t), (t, t), (t, b), (0, b)]
+    n = len(poly)
+    v = [(x, y, 0.0) for x, y in poly] + [(x, y, h) for x, y in poly]
+    caps = [(0, 2, 1), (0, 3, 2), (0, 4, 3), (0, 5, 4)]
+    f = caps + [(i + n, j + n, k + n) for i, k, j in caps]
+    for i in range(n):
+        j = (i + 1) % n
+        f += [(i, j, j + n), (i, j + n, i + n)]
+    return trimesh.Trimesh(v, f, process=False)
+
+
+#: (file, label, category, mesh builder); the post first so it is still running when others finish.
+OBJECTS = [
+    ("meshes/post.off", "non_chair", "post", lambda: l_post()),
+    ("meshes/chair.obj", "chair", "chair", lambda: toy("four_legged", 0)),
+    ("meshes/armchair.ply", "chair", "chair", lambda: toy("armchair", 1)),
+    ("meshes/table.stl", "non_chair", "table", lambda: toy("table", 2)),
+    ("meshes/bowl.glb", "non_chair", "bowl", lambda: toy("bowl", 0)),
+    ("meshes/broken.stl", "non_chair", "broken", None),  # a truncated binary STL
+]
+
+
+def write_dataset(folder: Path, objects=OBJECTS, labels: str = "labels.csv") -> list[str]:
+    (folder / "meshes").mkdir(parents=True, exist_ok=True)
+    for file, _, _, build in objects:
+        if build is None:
+            data = trimesh.creation.box([0.05, 0.05, 0.05]).export(file_type="stl")
+            (folder / file).write_bytes(data[: len(data) // 2])
+        else:
+            build().export(folder / file)
+    write_labels(folder / labels, objects)
+    return [o[0] for o in objects]
+
+
+def write_labels(path: Path, objects) -> None:
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["file", "label", "category", "up_x", "up_y", "up_z"])
+        for file, label, category, _ in objects:
+            w.writerow([file, label, category, 0, 0, 1])
+
+
+def evaluate_cmd(labels: Path, out: Path, workers: int = 2) -> list[str]:
+    return [sys.executable, "-m", "chair_imagination.cli", "evaluate", str(labels), "--out", str(out),
+            "--preset", "ci", "--workers", str(workers)]
+
+
+def run_evaluate(labels: Path, out: Path, workers: int = 2, env=None) -> subprocess.CompletedProcess:
+    run = subprocess.run(evaluate_cmd(labels, out, workers), capture_output=True, text=True, timeout=600, env=env)
+    assert run.returncode == 0, run.stderr
+    return run
+
+
+def result_lines(out: Path) -> list[dict]:
+    """Every line of results.jsonl, parsed (fails on a corrupt line)."""
+    text = (out / "results.jsonl").read_text()
+    assert text.endswith("\n")
+    return [json.loads(line) for line in text.splitlines()]
+
+
+def _measured(key: str) -> bool:
+    """Keys that measure the run (time, memory) rather than the object."""
+    return key in ("timings_s", "time_s") or "rss" in key
+
+
+def comparable(row: dict) -> dict:
+    """A result line without what legitimately differs between runs (timings, memory, cache flags)."""
+    row = {k: v for k, v in json.loads(json.dumps(row)).items() if not _measured(k)}
+    for k in ("decomposition_s", "decomposition_cached"):
+        (row.get("object") or {}).pop(k, None)
+    return row
+
+
+def comparable_metrics(metrics: dict) -> dict:
+    return {k: v for k, v in metrics.items() if not _measured(k)}
+
+
+# ---------------------------------------------------------------------- containment
+def _fake_task(kind: str):
+    if kind.startswith("ok"):
+        return {"value": kind}
+    if kind == "segfault":
+        faulthandler.disable()  # pytest's faulthandler would print a dump first
+        os.kill(os.getpid(), signal.SIGSEGV)
+    if kind == "abort":
+        faulthandler.disable()
+        os.abort()
+    if kind == "exit_3":
+        os._exit(3)
+    if kind == "exit_0_silent":
+        os._exit(0)
+    if kind == "raise":
+        raise RuntimeError("boom")
+    if kind == "hang":
+        time.sleep(3600)
+    if kind == "big":
+        return {"blob": "x" * 5_000_000}  # far larger than a pipe buffer
+    raise AssertionError(kind)
+
+
+def _died(message: str, sig: signal.Signals) -> bool:
+    """A worker-death message naming the signal (by number, as now, or by name)."""
+    return "worker died" in message and (f"exit code {-sig}" in message or sig.name in message)
+
+
+def test_local_executor_contains_crashes_hangs_and_exceptions():
+    tasks = ["ok_1", "segfault", "ok_2", "abort", "exit_3", "exit_0_silent", "raise", "hang", "big", "ok_3"]
+    t0 = time.monotonic()
+    got = dict(LocalExecutor(workers=2, timeout_s=3).map(_fake_task, tasks, on_error=lambda t, why: {"error": why}))
+    seconds = time.monotonic() - t0
+    assert sorted(got) == sorted(tasks)
+    assert all(got[t] == {"value": t} for t in ("ok_1", "ok_2", "ok_3"))
+    assert _died(got["segfault"]["error"], signal.SIGSEGV)
+    assert _died(got["abort"]["error"], signal.SIGABRT)
+    assert re.fullmatch(r"worker died \(exit code 3\)", got["exit_3"]["error"])
+    assert got["exit_0_silent"] == {"error": "worker exited without a result"}
+    assert got["raise"] == {"__error__": "RuntimeError: boom"}
+    assert re.fullmatch(r"timed out after 3(\.0)? s", got["hang"]["error"])
+    assert len(got["big"]["blob"]) == 5_000_000
+    assert seconds < 20
+    assert not multiprocessing.active_children()
+
+
+def test_evaluate_records_bad_input_crash_and_timeout_and_goes_on(tmp_path, monkeypatch):
+    objects = [
+        ("meshes/chair.obj", "chair", "chair", lambda: toy("four_legged", 0)),
+        ("meshes/broken.stl", "non_chair", "broken", None),
+        ("meshes/segfault.obj", "non_chair", "crash", lambda: toy("table", 2)),
+        ("meshes/hang.obj", "non_chair", "hang", lambda: toy("table", 3)),
+        ("meshes/table.stl", "non_chair", "table", lambda: toy("table", 2)),
+    ]
+    write_dataset(tmp_path / "data", objects)
+    real = evaluate_mod.evaluate_one
+
+    def patched(row, settings, trials_dir=None, render_dir=None):
+        if row.file.endswith("segfault.obj"):  # what a crash in the physics engine's C code looks like
+            faulthandler.disable()
+            os.kill(os.getpid(), signal.SIGSEGV)
+        if row.file.endswith("hang.obj"):
+            time.sleep(3600)
+        return real(row, settings, trials_dir, render_dir)
+
+    monkeypatch.setattr(evaluate_mod, "evaluate_one", patched)
+    out = tmp_path / "out"
+    metrics = evaluate_mod.evaluate(tmp_path / "data", out, CI, workers=2, timeout_s=10)
+    rows = {r["file"]: r for r in result_lines(out)}
+    assert sorted(rows) == sorted(o[0] for o in objects)
+    broken = rows["meshes/broken.stl"]
+    assert broken["error_kind"] == "input" and "cannot parse as STL" in broken["error"]
+    assert str(tmp_path / "data" / "meshes" / "broken.stl") in broken["error"]
+    assert rows["meshes/segfault.obj"]["error_kind"] == "crash"
+    assert _died(rows["meshes/segfault.obj"]["error"], signal.SIGSEGV)
+    assert re.search(r"timed out after 10(\.0)? s$", rows["meshes/hang.obj"]["error"])
+    for f in ("meshes/chair.obj", "meshes/table.stl"):
+        assert "error" not in rows[f] and rows[f]["is_chair"] in (True, False)
+    assert metrics["n_objects"] == 5 and metrics["n_errors"] == 3
+    assert json.loads((out / "metrics.json").read_text())["n_errors"] == 3
+
+
+# ---------------------------------------------------------------------- nothing lost
+def _count_lines(path: Path) -> int:
+    try:
+        return path.read_bytes().count(b"\n")
+    except FileNotFoundError:
+        return 0
+
+
+def _session_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def test_killed_evaluation_resumes_with_every_object_exactly_once(tmp_path):
+    files = write_dataset(tmp_path / "data")
+    labels = tmp_path / "data" / "labels.csv"
+
+    # The reference: one uninterrupted run.
+    full = tmp_path / "full"
+    run_evaluate(labels, full)
+    reference = json.loads((full / "metrics.json").read_text())
+
+    # The same, killed at a random (seeded) moment once at least one result is on disk.
+    part = tmp_path / "part"
+    results = part / "results.jsonl"
+    delay = random.Random(KILL_SEED).uniform(0.0, 1.5)
+    log = (tmp_path / "killed.log").open("w")
+    proc = subprocess.Popen(evaluate_cmd(labels, part), stdout=log, stderr=log, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while _count_lines(results) < 1:
+        assert proc.poll() is None, "the run ended before writing a result"
+        assert time.monotonic() < deadline, "no result within 300 s"
+        time.sleep(0.05)
+    time.sleep(delay)
+    assert proc.poll() is None, "the run finished before the kill: the test needs a slower object"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    lines_at_kill = _count_lines(results)
+    # Its workers die with it (PR_SET_PDEATHSIG): nothing of the killed run keeps running.
+    deadline = time.monotonic() + 30
+    while _session_alive(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    orphans = _session_alive(proc.pid)
+    if orphans:
+        os.killpg(proc.pid, signal.SIGKILL)
+    assert not orphans, "processes of the killed run were still alive 30 s after the kill"
+    # A kill can land in the middle of a write: leave half a line of a pending object behind too.
+    done = {json.loads(line)["file"] for line in results.read_text().splitlines()}
+    pending = [f for f in files if f not in done]
+    assert pending, "every object was done at the kill"
+    with results.open("a") as fh:
+        fh.write('{"file": "%s", "is_chair": fal' % pending[0])
+
+    rerun = run_evaluate(labels, part)
+    rows = result_lines(part)
+    got = [r["file"] for r in rows]
+    resumed = json.loads((part / "metrics.json").read_text())
+    print(f"\nkilled {delay:.2f} s after the first result, with {lines_at_kill} of {len(files)} lines written "
+          f"(+ half a line for {pending[0]}); rerun: exit {rerun.returncode}, {len(rows)} lines, "
+          f"{len(set(got))} distinct files, errors: {[r['file'] for r in rows if 'error' in r]}; "
+          f"metrics equal: {comparable_metrics(resumed) == comparable_metrics(reference)}")
+    assert sorted(got) == sorted(files) and len(got) == len(set(got))
+    assert comparable_metrics(resumed) == comparable_metrics(reference)
+    by_file = {r["file"]: comparable(r) for r in result_lines(full)}
+    assert {r["file"]: comparable(r) for r in rows} == by_file
+    broken = by_file["meshes/broken.stl"]
+    assert broken["error_kind"] == "input" and "truncated" in broken["error"]
+    assert reference["n_objects"] == len(files) and reference["n_errors"] == 1
