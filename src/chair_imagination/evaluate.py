@@ -272,7 +272,7 @@ class LocalExecutor:
                     if result is None:
                         proc.join(5)
                         code = proc.exitcode
-                        result = on_error(task, f"worker died (exit code {code})" if code else "worker exited without a result")
+                        result = on_error(task, _death(code))
                 elif now - started > self.timeout_s:
                     proc.kill()
                     result = on_error(task, f"timed out after {self.timeout_s:.0f} s")
@@ -284,6 +284,20 @@ class LocalExecutor:
                     proc.kill()
                 del running[conn]
                 yield task, result
+
+
+def _death(code: int | None) -> str:
+    """'worker died of SIGSEGV (exit code -11)' and the like."""
+    if not code:
+        return "worker exited without a result"
+    if code < 0:
+        import signal
+
+        try:
+            return f"worker died of {signal.Signals(-code).name} (exit code {code})"
+        except ValueError:
+            pass
+    return f"worker died (exit code {code})"
 
 
 def _die_with_parent() -> None:

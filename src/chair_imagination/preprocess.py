@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import logging
 import multiprocessing
 import os
@@ -130,13 +131,16 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     n_faces_in = int(len(mesh.faces))
     largest = float(np.ptp(mesh.vertices, axis=0).max())
     if largest < s.min_extent_m:
+        factor = 10.0 ** round(math.log10(0.5 / max(largest, 1e-12)))
         raise InputError(
-            f"{name}: implausibly small ({largest * 1000:.2f} mm across); if the file is not in "
-            f"metres, pass --units (mm, cm, in) or --scale")
+            f"{name}: implausibly small ({largest * 1000:.3g} mm across); if it is not meant to be "
+            f"that small, pass --scale {factor:g} (or the --units its coordinates are in)")
     if largest > s.max_extent_m:
+        hint = next((f"--units {u}" for u, f in (("cm", 0.01), ("in", 0.0254), ("mm", 0.001))
+                     if s.min_extent_m * 5 <= largest * f <= s.max_extent_m / 2), "--scale")
         raise InputError(
-            f"{name}: implausibly large ({largest:.1f} m across); if the file is in millimetres "
-            f"or centimetres, pass --units mm or --units cm (or --scale)")
+            f"{name}: implausibly large ({largest:.4g} m across); if the file is not in metres, "
+            f"pass {hint}")
 
     work = mesh
     simplified = False
@@ -218,17 +222,32 @@ def obb_transform(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     return T, extents
 
 
-def simplify(mesh: trimesh.Trimesh, target_faces: int) -> trimesh.Trimesh:
-    """Quadric decimation of a dense mesh to about ``target_faces`` faces."""
+def simplify(mesh: trimesh.Trimesh, target_faces: int, min_part_faces: int = 200) -> trimesh.Trimesh:
+    """Quadric decimation of a dense mesh to about ``target_faces`` faces.
+
+    Each connected part is decimated on its own, with a share of the budget proportional to its
+    faces (at least ``min_part_faces``): decimating a whole multi-part mesh by 95 % or more breaks
+    it into fragments (a 19-part chair became 177 pieces), which defeats the per-part hulls.
+    """
     import fast_simplification
 
-    v, f = fast_simplification.simplify(
-        np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64),
-        target_reduction=max(0.0, 1.0 - target_faces / max(len(mesh.faces), 1)))
-    out = trimesh.Trimesh(v, f, process=False)
-    if len(out.faces) == 0:
+    parts = mesh.split(only_watertight=False)
+    if not parts:
         return mesh
-    return out
+    total = sum(len(p.faces) for p in parts)
+    out = []
+    for p in parts:
+        budget = max(min_part_faces, int(target_faces * len(p.faces) / total))
+        if len(p.faces) <= budget:
+            out.append(p)
+            continue
+        v, f = fast_simplification.simplify(
+            np.asarray(p.vertices, np.float64), np.asarray(p.faces, np.int64),
+            target_reduction=1.0 - budget / len(p.faces))
+        q = trimesh.Trimesh(v, f, process=False)
+        out.append(q if len(q.faces) else p)
+    merged = trimesh.util.concatenate(out) if len(out) > 1 else out[0]
+    return merged if len(merged.faces) else mesh
 
 
 # ---------------------------------------------------------------------- decomposition
@@ -272,12 +291,21 @@ def _decompose_uncached(mesh_obb, s: PreprocessSettings, *, seed: int, name: str
     kept, rest = _split_convex_parts(mesh_obb)
     if rest is None:
         return kept, "parts"
-    if s.decomposition == "vhacd":
-        hulls = _isolated(_vhacd, rest.vertices, rest.faces, s, name=name)
-    elif s.decomposition == "coacd":
-        hulls = _isolated(_coacd, rest.vertices, rest.faces, s, seed, name=name)
-    else:  # pragma: no cover - guarded by Settings
-        raise ValueError(s.decomposition)
+    try:
+        if s.decomposition == "vhacd":
+            hulls = _isolated(_vhacd, rest.vertices, rest.faces, s, name=name, timeout_s=s.decomposition_timeout_s)
+        elif s.decomposition == "coacd":
+            hulls = _isolated(_coacd, rest.vertices, rest.faces, s, seed, name=name,
+                              timeout_s=s.decomposition_timeout_s)
+        else:  # pragma: no cover - guarded by Settings
+            raise ValueError(s.decomposition)
+    except _DecompositionTimeout:
+        # Rare pathological inputs (a thin ring at a coarse resolution took V-HACD 300+ s):
+        # one hull per remaining connected part is a coarser but usable collision model.
+        logging.getLogger(__name__).warning("%s: decomposition timed out; using one hull per part", name)
+        fallback = [_hull(p.vertices) for p in rest.split(only_watertight=False)]
+        fallback = [h for h in fallback if h is not None] or [_hull(rest.vertices)]
+        return kept + [h for h in fallback if h is not None], ("parts+" if kept else "") + "part_hulls_after_timeout"
     hulls = [h for h in (_hull(v) for v, _ in hulls) if h is not None]
     if not hulls:  # decomposer returned nothing usable: fall back to one hull of the rest
         h = _hull(rest.vertices)
@@ -442,6 +470,10 @@ def _read_obj_objects(path: str) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+class _DecompositionTimeout(InputError):
+    """The decomposer ran past its time limit."""
+
+
 def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
     """Run ``fn(*args)`` in a forked child; C++ crashes and hangs become InputError.
 
@@ -452,6 +484,7 @@ def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
 
     def child():
         try:
+            _die_with_parent()
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 1)
             send.send(("ok", fn(*args)))
@@ -466,7 +499,7 @@ def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
     try:
         if not recv.poll(timeout_s):
             proc.kill()
-            raise InputError(f"{name}: convex decomposition did not finish within {timeout_s:.0f} s")
+            raise _DecompositionTimeout(f"{name}: convex decomposition did not finish within {timeout_s:.0f} s")
         try:
             status, payload = recv.recv()
         except EOFError:
@@ -482,6 +515,17 @@ def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
     if status != "ok":
         raise InputError(f"{name}: convex decomposition failed ({payload})")
     return payload
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this child when its parent dies (no orphaned decomposers)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except Exception:  # pragma: no cover - not Linux
+        pass
 
 
 # ---------------------------------------------------------------------- mass properties

@@ -71,6 +71,9 @@ class PreprocessSettings:
     max_hulls : int
         Greedily merge hulls (least added volume first) down to at most this many; 0: no cap.
         Collision cost grows with the hull count; V-HACD returns up to ~130 hulls on dev meshes.
+    decomposition_timeout_s : float
+        Time limit of the decomposer (it runs in a child process); past it, each remaining
+        connected part becomes one convex hull (a coarser collision model) and a warning is logged.
     vhacd_resolution : int
         Voxel count when ``decomposition = "vhacd"`` (the reference passed 1e6; 1e5 keeps the
         seat/back concavities of furniture at a tenth of the time).
@@ -104,6 +107,7 @@ class PreprocessSettings:
     max_hull_vertices: int = 32
     max_hulls: int = 32
     vhacd_resolution: int = 100_000
+    decomposition_timeout_s: float = 120.0
     mass_source: Literal["hulls", "mesh_if_watertight"] = "hulls"
     simplify_above_faces: int = 100_000
     simplify_target_faces: int = 20_000
