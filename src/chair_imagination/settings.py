@@ -480,7 +480,8 @@ class Settings:
             quality and decision rule.
         ``"fast"``
             The paper's protocol with the measured shortcuts on (early stop of drops and trials,
-            Euler-symmetry folding, low-pose skipping, exact pose pruning, 20 solver iterations).
+            Euler-symmetry folding, low-pose skipping, exact pose pruning, skipping poses without
+            support in the sitting-height window, the futility stop, 20 solver iterations).
         ``"ci"``
             The fast mode with a coarse drop grid (π/4) and decomposition, for quick tests;
             not for results.
@@ -503,7 +504,8 @@ class Settings:
             return base.replace(
                 preset_name="fast",
                 stability=dict(early_stop=True, fold_euler_symmetry=True, solver_iterations=20),
-                sitting=dict(early_stop=True, skip_low_poses=True, prune_poses=True, solver_iterations=20),
+                sitting=dict(early_stop=True, skip_low_poses=True, prune_poses=True, solver_iterations=20,
+                             skip_unsupported_poses=True, futility_stop=True),
             )
         if name == "ci":
             return cls.preset("fast").replace(
