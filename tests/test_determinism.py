@@ -74,7 +74,7 @@ def test_classify_json_is_identical_across_reruns_and_workers(tmp_path):
     again = _classify(path, 2, tmp_path / "cache_b")         # decomposition recomputed
     assert one["settings"]["workers"] == 1 and two["settings"]["workers"] == 2
     assert two["object"]["decomposition_cached"] and not again["object"]["decomposition_cached"]
-    assert any(p["status"] == "evaluated" for p in one["stable_poses"]), "the object must run sitting trials"
+    assert any(p["n_trials"] > 0 for p in one["stable_poses"]), "the object must run sitting trials"
     assert comparable(one) == comparable(two) == comparable(again)
     # Bit-identical: the JSON text itself, not only the parsed numbers.
     text = [json.dumps(comparable(d), sort_keys=True) for d in (one, two, again)]

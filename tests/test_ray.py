@@ -192,7 +192,7 @@ def test_ray_verdicts_equal_local_and_resume(ray_head, cheap_set, tmp_path, monk
         for key in VERDICT_KEYS:
             assert r.get(key) == local[f].get(key), (f, key)
     # The cheap set does run sitting trials (not only skipped poses).
-    assert any(p["status"] == "evaluated" for r in remote.values() for p in r["stable_poses"])
+    assert any(p["n_trials"] > 0 for r in remote.values() for p in r["stable_poses"])
 
 
 def test_ray_crash_is_recorded_and_run_goes_on(ray_head, cheap_set, tmp_path):

@@ -51,7 +51,7 @@ __all__ = ["PreparedObject", "prepare", "obb_transform", "decompose", "mass_prop
            "cache_dir", "DECOMPOSITION_VERSION"]
 
 #: Bump when the decomposition code changes in a way that changes its output.
-DECOMPOSITION_VERSION = 2
+DECOMPOSITION_VERSION = 3
 
 #: Largest number of near-convex parts kept as exact hulls; beyond it the whole mesh is decomposed.
 _MAX_PART_HULLS = 48
@@ -404,10 +404,16 @@ def _hull_gap(part: trimesh.Trimesh, hull: trimesh.Trimesh, n: int = 300) -> flo
     return float(d.max())
 
 
+#: Hulls thinner than this get their points offset to it: engines (MuJoCo's qhull) reject
+#: nearly coplanar point sets, and a sub-millimetre slab is not a meaningful collision solid.
+_MIN_HULL_THICKNESS_M = 0.002
+
+
 def _hull(points) -> tuple[np.ndarray, np.ndarray] | None:
     pts = np.asarray(points, dtype=np.float64)
-    if len(pts) < 4:
+    if len(pts) < 3:
         return None
+    pts = _thicken(pts)
     try:
         h = trimesh.convex.convex_hull(pts, qhull_options="QbB Pp Qt")
     except Exception:
@@ -415,6 +421,20 @@ def _hull(points) -> tuple[np.ndarray, np.ndarray] | None:
     if len(h.faces) < 4 or not (h.volume > 1e-12):
         return None
     return np.asarray(h.vertices, np.float64), np.asarray(h.faces, np.int64)
+
+
+def _thicken(pts: np.ndarray) -> np.ndarray:
+    """Give a (nearly) flat point set the minimum thickness along its thinnest direction."""
+    centred = pts - pts.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    if len(sv) < 3:
+        return pts
+    n = vt[-1]
+    d = centred @ n
+    if np.ptp(d) >= _MIN_HULL_THICKNESS_M or sv[1] <= 1e-9:
+        return pts
+    half = 0.5 * _MIN_HULL_THICKNESS_M
+    return np.vstack([pts + np.outer(half - d, n), pts + np.outer(-half - d, n)])
 
 
 def _vhacd(vertices, faces, s: PreprocessSettings):
