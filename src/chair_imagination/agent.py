@@ -163,6 +163,8 @@ def agent_scale(extents_m, s: AgentSettings | None = None) -> float:
     to ``[scale_min, scale_max]`` (reference: 0.22 + (e_mid − 0.6)·0.4 in [1/8, 0.36]).
     """
     s = s or AgentSettings()
+    if s.scaling == "fixed":
+        return float(s.scale_at_ref)
     mid = float(np.sort(np.asarray(extents_m, float))[1])
     scale = s.scale_at_ref + (mid - s.scale_ref_extent_m) * s.scale_slope_per_m
     return float(np.clip(scale, s.scale_min, s.scale_max))

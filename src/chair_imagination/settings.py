@@ -214,9 +214,14 @@ class AgentSettings:
 
     Attributes
     ----------
+    scaling : {"object", "fixed"}
+        "object" (paper and reference): the body is scaled linearly with the object's middle OBB
+        extent (below).  "fixed": the body has scale ``scale_at_ref`` whatever the object (for
+        metric inputs, a person's size does not depend on the furniture).
     scale_at_ref : float
         Body scale (1 = the unit body of 6.26 m standing height) for an object whose middle
-        OBB extent is ``scale_ref_extent_m`` (reference: 0.22, i.e. 1.38 m tall).
+        OBB extent is ``scale_ref_extent_m`` (reference: 0.22, i.e. 1.38 m tall); the scale of
+        every object with ``scaling = "fixed"``.
     scale_ref_extent_m : float
         Reference middle extent (0.60 m).
     scale_slope_per_m : float
@@ -241,6 +246,7 @@ class AgentSettings:
         Agent restitution (paper e_human = 0).
     """
 
+    scaling: Literal["object", "fixed"] = "object"
     scale_at_ref: float = 0.22
     scale_ref_extent_m: float = 0.60
     scale_slope_per_m: float = 0.4
