@@ -40,3 +40,22 @@ def test_no_support_in_window_keeps_centre():
     ts = top_surface(_box_tris([0.4, 0.4, 1.8], [0, 0, 0.9]))  # a refrigerator: top at 1.8 m
     np.testing.assert_array_equal(support_origin(ts, 0.1, 1.3), [0.0, 0.0])
     assert not ts.supporting(0.1, 1.3).any()
+
+
+def test_seat_depth_separates_a_seat_from_a_rail():
+    from chair_imagination.support import lookup, seat_depth_map
+
+    tris = np.concatenate([_box_tris([0.4, 0.4, 0.45], [0, 0, 0.225]),        # a 40 cm seat
+                           _box_tris([0.04, 1.0, 0.5], [1.0, 0, 0.25])])      # a 4 cm rail
+    ts = top_surface(tris, cell_m=0.01)
+    depth = seat_depth_map(ts, 0.1, 1.3)
+    seat_middle, seat_edge, rail = lookup(ts, depth, np.array([[0.0, 0.0], [0.19, 0.0], [1.0, 0.0]]))
+    assert 0.18 <= seat_middle <= 0.21
+    assert seat_edge <= 0.02 and rail <= 0.021
+
+
+def test_seat_depth_of_a_trial_needs_both_thighs():
+    from chair_imagination.affordance import seat_depth
+
+    assert seat_depth((0.05, 0.08)) == 0.05
+    assert seat_depth((0.05, float("nan"))) == 0.0

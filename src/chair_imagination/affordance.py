@@ -116,8 +116,14 @@ def contacts_ok(counts, rule: str, P_thr: int) -> bool:
     raise ValueError(f"unknown contact rule {rule!r}")
 
 
+def seat_depth(thigh_seat_depth_m) -> float:
+    """How far inside a seat both thighs rest: the smaller of the two thighs' depths (0 if none)."""
+    vals = [d for d in thigh_seat_depth_m if d is not None and not math.isnan(d)]
+    return float(min(vals)) if len(vals) == 2 else 0.0
+
+
 def score_trial(joint_positions, scored_axes, contact_counts, thigh_z_m, s: AffordanceSettings,
-                q_key, axes_ref) -> TrialScore:
+                q_key, axes_ref, thigh_seat_depth_m=(math.inf, math.inf)) -> TrialScore:
     """Score one trial's resultant configuration against C_key.
 
     Parameters
@@ -134,13 +140,17 @@ def score_trial(joint_positions, scored_axes, contact_counts, thigh_z_m, s: Affo
         θ_key.
     axes_ref : (4, 3) float
         Reference link directions (see ``agent.link_reference_axes``).
+    thigh_seat_depth_m : (float, float)
+        How far inside the supporting top surface each thigh's contacts lie (m); checked against
+        ``s.min_seat_depth_m`` when that is positive.
     """
     J = joint_score(joint_positions, q_key, s.joint_weights, s.joint_threefold_lo, s.joint_threefold_hi)
     L = link_score(scored_axes, axes_ref, s.link_weights, s.link_threefold)
     H = sitting_height(*thigh_z_m)
     counts = tuple(int(c) for c in contact_counts)
     correct = (J < s.J_thr and L < s.L_thr and s.H_min_m < H < s.H_max_m
-               and contacts_ok(counts, s.contact_rule, s.P_thr))
+               and contacts_ok(counts, s.contact_rule, s.P_thr)
+               and (s.min_seat_depth_m <= 0 or seat_depth(thigh_seat_depth_m) >= s.min_seat_depth_m))
     return TrialScore(J=J, L=L, H_m=H, contacts=counts, correct=bool(correct))
 
 

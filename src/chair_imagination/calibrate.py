@@ -63,6 +63,7 @@ class ObjectTrials:
     contact_counts: np.ndarray
     thigh_z: np.ndarray
     n_poses: int
+    thigh_seat_depth: np.ndarray | None = None
 
 
 def load_training_data(run_dir: Path) -> list[ObjectTrials]:
@@ -80,7 +81,8 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
                 up_true=np.asarray(row["up_true"]) if row.get("up_true") else None,
                 pose_up=[p["up_in_mesh_frame"] for p in row["stable_poses"]],
                 pose_index=d["pose_index"], joint_positions=d["joint_positions"], scored_axes=d["scored_axes"],
-                contact_counts=d["contact_counts"], thigh_z=d["thigh_z"], n_poses=int(d["n_poses"])))
+                contact_counts=d["contact_counts"], thigh_z=d["thigh_z"], n_poses=int(d["n_poses"]),
+                thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None))
     return out
 
 
@@ -111,6 +113,10 @@ def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tria
     else:
         ok_c = (lt * rt > 0) & (head + chest + lt + rt + la + ra >= a.P_thr)
     correct = (J < a.J_thr) & (L < a.L_thr) & (H > a.H_min_m) & (H < a.H_max_m) & ok_c
+    if a.min_seat_depth_m > 0 and o.thigh_seat_depth is not None:
+        both = np.isfinite(o.thigh_seat_depth).all(axis=1)
+        depth = np.where(both, np.nanmin(np.where(np.isfinite(o.thigh_seat_depth), o.thigh_seat_depth, 0.0), axis=1), 0.0)
+        correct &= depth >= a.min_seat_depth_m
     scores = []
     for k in range(o.n_poses):
         m = o.pose_index == k

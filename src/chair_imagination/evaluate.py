@@ -150,7 +150,7 @@ def _peak_rss_mib() -> float | None:
 
 def save_trials(im, path: Path) -> None:
     """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
-    pose_idx, q, axes, counts, thigh_z = [], [], [], [], []
+    pose_idx, q, axes, counts, thigh_z, depth = [], [], [], [], [], []
     for o in im.outcomes:
         for t in o.trials:
             pose_idx.append(o.index)
@@ -158,13 +158,15 @@ def save_trials(im, path: Path) -> None:
             axes.append(t.scored_axes)
             counts.append(t.contact_counts)
             thigh_z.append(t.thigh_contact_z_m)
+            depth.append(t.thigh_seat_depth_m)
     status = np.array([o.status for o in im.outcomes])
     tops = np.array([o.top_height_m for o in im.outcomes])
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
     np.savez_compressed(tmp, pose_index=np.array(pose_idx, int), joint_positions=np.array(q).reshape(-1, 18),
                         scored_axes=np.array(axes).reshape(-1, 4, 3), contact_counts=np.array(counts).reshape(-1, 6),
-                        thigh_z=np.array(thigh_z).reshape(-1, 2), pose_status=status, top_height_m=tops,
+                        thigh_z=np.array(thigh_z).reshape(-1, 2), thigh_seat_depth=np.array(depth).reshape(-1, 2),
+                        pose_status=status, top_height_m=tops,
                         n_poses=len(im.outcomes))
     os.replace(tmp, path)
 

@@ -378,6 +378,11 @@ class AffordanceSettings:
         Sitting height window, absolute world height of the thigh contacts (0.1 m, 1.3 m).
     P_thr : int
         At least this many contact points (5).
+    min_seat_depth_m : float
+        When positive, a correct sitting also needs both thighs to rest at least this far inside
+        the object's supporting top surface (the region of its top in the sitting-height window
+        with a slope within 60°): on a seat, not on a rim or a rail (a table on its side, the
+        edge of an open box, a frame without a seat panel).  0 (the paper): not checked.
     contact_rule : {"paper", "reference"}
         "paper": (P_H + P_C)·P_LT·P_RT > 0 and P_H + P_C + P_LT + P_RT ≥ P_thr (back support
         required).  "reference": both thighs touch and P ≥ P_thr with the upper arms counted in P
@@ -407,6 +412,7 @@ class AffordanceSettings:
     H_max_m: float = 1.3
     P_thr: int = 5
     contact_rule: Literal["paper", "reference"] = "paper"
+    min_seat_depth_m: float = 0.0
 
 
 @dataclass(frozen=True)

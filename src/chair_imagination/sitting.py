@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from . import affordance
+from . import affordance, support
 from . import agent as agent_mod
 from .settings import Settings, SittingSettings
 from .stability import R_from_euler, StablePose
@@ -71,6 +71,11 @@ class SittingTrial:
         "steps" (ran the full length), "settled" or "fallen" (early stop).
     twin_of : int or None
         Yaw index of the simulated trial whose record this is (symmetric-yaw folding), if any.
+    thigh_seat_depth_m : (float, float)
+        For the right and left thigh, the mean over its contact points of how far inside the
+        object's supporting top surface they lie (distance to its edge, in the pose frame, after
+        following the object's own motion); NaN where the thigh has no contact.  0 on a rim or
+        rail, half the seat's width in the middle of a seat.
     """
 
     spec: TrialSpec
@@ -83,6 +88,7 @@ class SittingTrial:
     steps: int
     end: str
     twin_of: int | None = None
+    thigh_seat_depth_m: tuple = (float("nan"), float("nan"))
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -95,33 +101,6 @@ def top_height_m(obj, R_world_obb: np.ndarray, com_height_m: float) -> float:
     return float(com_height_m + pts[:, 2].max())
 
 
-def _upward_triangles(obj, R_world_obb: np.ndarray, com_height_m: float, min_normal_z: float = 0.5):
-    """World triangles (t, 3, 3) of the hulls whose normal is within 60° of vertical."""
-    R = np.asarray(R_world_obb)
-    out = []
-    for v, f in obj.hulls:
-        w = (np.asarray(v) - obj.com_obb_m) @ R.T
-        w[:, 2] += com_height_m
-        tri = w[np.asarray(f)]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        up = n[:, 2] >= min_normal_z * np.maximum(np.linalg.norm(n, axis=1), 1e-15)
-        out.append(tri[up])
-    return np.concatenate(out) if out else np.zeros((0, 3, 3))
-
-
-def support_origin_xy(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float) -> np.ndarray:
-    """A drop origin over a patch of seat-like top surface, as near the OBB centre as possible.
-
-    (0, 0), the paper's origin, whenever the OBB centre is over one (ordinary chairs); see
-    :func:`chair_imagination.support.support_origin`.  Relative to the world z axis of a trial at
-    yaw 0.
-    """
-    from .support import support_origin, top_surface
-
-    tri = _upward_triangles(obj, R_world_obb, com_height_m, min_normal_z=1e-9)
-    return support_origin(top_surface(tri), lo_m, hi_m)
-
-
 def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     """Object orientation and COM position, and the agent's base position, of one trial.
 
@@ -146,98 +125,6 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
         c, si = np.cos(gamma), np.sin(gamma)
         base[:2] += [c * ox - si * oy, si * ox + c * oy]
     return R, com, base
-
-
-def can_support(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float) -> bool:
-    """Whether the object's top surface (as a body dropped from above meets it) has any part in
-    the sitting-height window [lo, hi] with a slope within 60° of horizontal.
-
-    A correct sitting rests the thighs on the object at a height H in (H_min, H_max); at rest they
-    need a support surface there (friction 1 holds nothing steeper than 45°), and a body dropped
-    from above reaches only the top surface.  A standing refrigerator or floor lamp (top above
-    H_max) or a lying rug (top below H_min) cannot produce one.
-    """
-    from .support import top_surface
-
-    return bool(top_surface(_upward_triangles(obj, R_world_obb, com_height_m, 1e-9)).supporting(lo_m, hi_m).any())
-
-
-def _upward_triangles(obj, R_world_obb: np.ndarray, com_height_m: float, min_normal_z: float = 0.5):
-    """World triangles (t, 3, 3) of the hulls whose normal is within 60° of vertical."""
-    R = np.asarray(R_world_obb)
-    out = []
-    for v, f in obj.hulls:
-        w = (np.asarray(v) - obj.com_obb_m) @ R.T
-        w[:, 2] += com_height_m
-        tri = w[np.asarray(f)]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        up = n[:, 2] >= min_normal_z * np.maximum(np.linalg.norm(n, axis=1), 1e-15)
-        out.append(tri[up])
-    return np.concatenate(out) if out else np.zeros((0, 3, 3))
-
-
-def support_origin_xy(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float) -> np.ndarray:
-    """A drop origin over a patch of seat-like top surface, as near the OBB centre as possible.
-
-    (0, 0), the paper's origin, whenever the OBB centre is over one (ordinary chairs); see
-    :func:`chair_imagination.support.support_origin`.  Relative to the world z axis of a trial at
-    yaw 0.
-    """
-    from .support import support_origin, top_surface
-
-    tri = _upward_triangles(obj, R_world_obb, com_height_m, min_normal_z=1e-9)
-    return support_origin(top_surface(tri), lo_m, hi_m)
-
-
-def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
-    """Object orientation and COM position, and the agent's base position, of one trial.
-
-    Returns
-    -------
-    R_world_obb : (3, 3) float
-    com_position_m : (3,) float
-        The OBB centre lies on the world z axis; the COM at the pose's resting height.
-    agent_base_m : (3,) float
-        (position_index·L_sit, 0, top + drop_height).
-    """
-    roll, pitch = pose.roll_pitch
-    gamma = yaw_of(spec.yaw_index, s)
-    R = R_from_euler(roll, pitch, gamma)
-    com_xy = (R @ obj.com_obb_m)[:2]
-    com = np.array([com_xy[0], com_xy[1], pose.com_height_m])
-    top = top_height_m(obj, R, pose.com_height_m)
-    l_sit = s.sit_offset_fraction * float(np.min(obj.extents_m))
-    base = np.array([spec.position_index * l_sit, 0.0, top + s.drop_height_m])
-    ox, oy = spec.origin_xy
-    if ox or oy:
-        c, si = np.cos(gamma), np.sin(gamma)
-        base[:2] += [c * ox - si * oy, si * ox + c * oy]
-    return R, com, base
-
-
-def support_faces_in_window(obj, R_world_obb: np.ndarray, com_height_m: float, lo_m: float, hi_m: float,
-                            min_normal_z: float = 0.5) -> bool:
-    """Whether any upward-facing hull face (normal within 60° of vertical) reaches into [lo, hi].
-
-    A correct sitting rests the thighs on the object at a height H in (H_min, H_max); at rest
-    they need a support surface there (friction 1 holds nothing steeper than 45°).  A pose whose
-    upward faces all lie outside the window (a standing refrigerator or floor lamp: floor-level
-    base, top above H_max) cannot produce one.
-    """
-    R = np.asarray(R_world_obb)
-    for v, f in obj.hulls:
-        w = (np.asarray(v) - obj.com_obb_m) @ R.T
-        w[:, 2] += com_height_m
-        tri = w[np.asarray(f)]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        norm = np.linalg.norm(n, axis=1)
-        up = n[:, 2] >= min_normal_z * np.maximum(norm, 1e-15)
-        if not up.any():
-            continue
-        z = tri[up][:, :, 2]
-        if np.any((z.max(axis=1) >= lo_m) & (z.min(axis=1) <= hi_m)):
-            return True
-    return False
 
 
 _BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
@@ -300,15 +187,49 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
             end = "settled"
             break
     q = world.joint_positions(who)
+    com_end, R_end = world.object_pose(body)
     _, rot = world.link_frames(who)
     axes = np.stack([rot[link][:, axis] for link, axis in agent_mod.SCORED_LINKS])
     contacts = world.contacts(who, body)
     counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
+    a = settings.affordance
+    surface, depth = _seat_depth(obj, pose, spec.pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+    seat_depth = []
+    for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH):
+        pts = contacts.points(k)
+        if not len(pts):
+            seat_depth.append(float("nan"))
+            continue
+        local = support.to_pose_frame(pts, obj, R_end, com_end, pose)
+        d = support.lookup(surface, depth, local[:, :2])
+        seat_depth.append(float(np.nanmean(np.where(np.isfinite(d), d, 0.0))))
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
-                        base_position_m=world.agent_base_position(who), steps=steps, end=end)
+                        base_position_m=world.agent_base_position(who), steps=steps, end=end,
+                        thigh_seat_depth_m=tuple(seat_depth))
+
+
+_SURFACES: dict = {}
+
+
+def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float):
+    """(TopSurface, seat depth map) of a pose, cached per object (checked by identity)."""
+    import weakref
+
+    entry = _SURFACES.get(id(obj))
+    if entry is None or entry[0]() is not obj:
+        _SURFACES.clear()  # one object at a time per process: drop the previous one
+        entry = (weakref.ref(obj), {})
+        _SURFACES[id(obj)] = entry
+    key = (pose_index, pose.grid_index, round(pose.com_height_m, 9), lo_m, hi_m)
+    got = entry[1].get(key)
+    if got is None:
+        surface = support.pose_surface(obj, pose, cell_m=0.01)
+        got = (surface, support.seat_depth_map(surface, lo_m, hi_m))
+        entry[1][key] = got
+    return got
 
 
 # ---------------------------------------------------------------------- running many trials
@@ -484,16 +405,15 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
-        if s.skip_unsupported_poses and not can_support(
-                obj, poses[k].R_world_obb, poses[k].com_height_m, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M):
+        if s.skip_unsupported_poses and not support.pose_surface(obj, poses[k]).supporting(
+                a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
         reps = _yaw_representatives(obj, poses[k], s)
         origin = (0.0, 0.0)
         if s.drop_origin == "support":
-            roll, pitch = poses[k].roll_pitch
-            o = support_origin_xy(obj, R_from_euler(roll, pitch, 0.0), poses[k].com_height_m,
-                                  a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+            o = support.support_origin(support.pose_surface(obj, poses[k]),
+                                       a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
             origin = (round(float(o[0]), 9), round(float(o[1]), 9))
         trials, scores = [], []
         status = "evaluated"
@@ -505,7 +425,8 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             got = _run_specs(chunk, reps, s, runner)
             trials += got
             scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
-                                              t.thigh_contact_z_m, a, q_key, axes_ref) for t in got]
+                                              t.thigh_contact_z_m, a, q_key, axes_ref, t.thigh_seat_depth_m)
+                       for t in got]
             if (s.futility_stop and j + 1 < s.position_count
                     and not any(_near_sitting(sc, a) for sc in scores)):
                 status = "abandoned"

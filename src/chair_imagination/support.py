@@ -6,8 +6,9 @@ from the hulls (the upper boundary of a convex hull is made of its upward-facing
 the cells where it could carry a seated body: a surface height in the sitting-height window and
 a slope within 60° of horizontal.
 
-Frames: world axes of a trial at yaw 0 with the object's OBB centre on the z axis and its COM
-at its resting height; metres.
+Frames: the *pose frame* is the world frame of a sitting trial at yaw 0: the object turned to
+R0 = R(α_s, β_s, 0), its OBB centre on the z axis, its COM at the pose's resting height; metres.
+A trial at yaw γ sees the same surface turned by Rz(γ) about the z axis.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TopSurface", "top_surface", "support_origin"]
+__all__ = ["TopSurface", "top_surface", "support_origin", "pose_triangles", "pose_surface",
+           "to_pose_frame", "seat_depth_map", "lookup"]
 
 
 @dataclass(frozen=True)
@@ -109,8 +111,6 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_m: float
     when the z axis itself is over a supporting cell (ordinary chairs: the paper's origin) or
     when nothing supports.
     """
-    from scipy.ndimage import distance_transform_edt
-
     ok = surface.supporting(lo_m, hi_m)
     if not ok.any():
         return np.zeros(2)
@@ -118,9 +118,66 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_m: float
     j0 = int(round(-surface.y0 / surface.cell_m))
     if 0 <= i0 < ok.shape[0] and 0 <= j0 < ok.shape[1] and ok[i0, j0]:
         return np.zeros(2)
-    depth = distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1] * surface.cell_m
+    depth = seat_depth_map(surface, lo_m, hi_m)
     good = depth >= min(depth_m, 0.8 * float(depth.max()))
     X, Y = surface.centres()
     d2 = np.where(good, X * X + Y * Y, np.inf)
     i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
     return np.array([X[i, j], Y[i, j]])
+
+
+def pose_triangles(obj, R0: np.ndarray, com_height_m: float) -> np.ndarray:
+    """Every hull face (t, 3, 3) in the pose frame (see module docstring)."""
+    R0 = np.asarray(R0)
+    dz = com_height_m - float((R0 @ obj.com_obb_m)[2])
+    out = []
+    for v, f in obj.hulls:
+        w = np.asarray(v) @ R0.T
+        w[:, 2] += dz
+        out.append(w[np.asarray(f)])
+    return np.concatenate(out) if out else np.zeros((0, 3, 3))
+
+
+def pose_surface(obj, pose, cell_m: float = 0.02) -> TopSurface:
+    """Top surface of ``obj`` in a stable pose (yaw removed), in the pose frame."""
+    from .stability import R_from_euler
+
+    roll, pitch = pose.roll_pitch
+    return top_surface(pose_triangles(obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m), cell_m)
+
+
+def to_pose_frame(points_world: np.ndarray, obj, R_world_obb: np.ndarray, com_world_m: np.ndarray,
+                  pose) -> np.ndarray:
+    """Points given in a trial's world frame, with the object at (R_world_obb, COM), expressed in
+    the pose frame of ``pose``: follows the object if it moved or turned during the trial."""
+    from .stability import R_from_euler
+
+    p = np.asarray(points_world, float).reshape(-1, 3)
+    p_obb = (p - np.asarray(com_world_m)) @ np.asarray(R_world_obb) + obj.com_obb_m
+    roll, pitch = pose.roll_pitch
+    R0 = R_from_euler(roll, pitch, 0.0)
+    out = p_obb @ R0.T
+    out[:, 2] += pose.com_height_m - float((R0 @ obj.com_obb_m)[2])
+    return out
+
+
+def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float) -> np.ndarray:
+    """Distance (m) from each supporting cell to the edge of its supporting region (0 elsewhere).
+
+    A seat 40 cm wide is 20 cm deep at its middle; the 4 cm top of a rail is 2 cm deep.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    ok = surface.supporting(lo_m, hi_m)
+    return distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1] * surface.cell_m
+
+
+def lookup(surface: TopSurface, values: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """``values`` (a per-cell map of ``surface``) at points ``xy`` (n, 2); NaN off the map."""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    i = np.rint((xy[:, 0] - surface.x0) / surface.cell_m).astype(int)
+    j = np.rint((xy[:, 1] - surface.y0) / surface.cell_m).astype(int)
+    inside = (i >= 0) & (i < values.shape[0]) & (j >= 0) & (j < values.shape[1])
+    out = np.full(len(xy), np.nan)
+    out[inside] = values[i[inside], j[inside]]
+    return out
