@@ -169,7 +169,10 @@ def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float) -> np.ndarray:
     from scipy.ndimage import distance_transform_edt
 
     ok = surface.supporting(lo_m, hi_m)
-    return distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1] * surface.cell_m
+    # The raster includes the cells on a face's boundary, one more than its width: an edge cell
+    # (distance 1) is at depth 0, a 4 cm rail on 1 cm cells (5 cells) at most 2 cm.
+    edt = distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1]
+    return np.where(ok, np.maximum(edt - 1.0, 0.0), 0.0) * surface.cell_m
 
 
 def lookup(surface: TopSurface, values: np.ndarray, xy: np.ndarray) -> np.ndarray:
