@@ -59,3 +59,12 @@ def test_seat_depth_of_a_trial_needs_both_thighs():
 
     assert seat_depth((0.05, 0.08)) == 0.05
     assert seat_depth((0.05, float("nan"))) == 0.0
+
+
+def test_seat_depth_bridges_the_gaps_between_slats():
+    from chair_imagination.support import lookup, seat_depth_map
+
+    slats = np.concatenate([_box_tris([0.5, 0.06, 0.45], [0, y, 0.225]) for y in np.arange(-0.2, 0.21, 0.08)])
+    ts = top_surface(slats, cell_m=0.01)
+    middle = lookup(ts, seat_depth_map(ts, 0.1, 1.3), np.array([[0.0, 0.0]]))[0]
+    assert middle >= 0.15  # the slatted seat counts as one seat, not as rails

@@ -161,14 +161,21 @@ def to_pose_frame(points_world: np.ndarray, obj, R_world_obb: np.ndarray, com_wo
     return out
 
 
-def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float) -> np.ndarray:
+def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float, bridge_m: float = 0.04) -> np.ndarray:
     """Distance (m) from each supporting cell to the edge of its supporting region (0 elsewhere).
 
-    A seat 40 cm wide is 20 cm deep at its middle; the 4 cm top of a rail is 2 cm deep.
+    A seat 40 cm wide is 20 cm deep at its middle; the 4 cm top of a rail is 2 cm deep.  Gaps up
+    to ``bridge_m`` (between the slats of a bench, the hulls of a decomposed seat) are closed
+    first: a thigh bridges them.
     """
-    from scipy.ndimage import distance_transform_edt
+    from scipy.ndimage import binary_closing, distance_transform_edt
 
     ok = surface.supporting(lo_m, hi_m)
+    r = int(round(0.5 * bridge_m / surface.cell_m))
+    if r > 0:
+        yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+        disk = xx * xx + yy * yy <= r * r
+        ok = binary_closing(np.pad(ok, r + 1), structure=disk)[r + 1:-r - 1, r + 1:-r - 1]
     # The raster includes the cells on a face's boundary, one more than its width: an edge cell
     # (distance 1) is at depth 0, a 4 cm rail on 1 cm cells (5 cells) at most 2 cm.
     edt = distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1]
