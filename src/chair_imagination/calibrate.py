@@ -212,7 +212,7 @@ def _fields(dc) -> dict:
 def calibrate(trainset, out_settings: Path, base: Settings | None = None, *, work_dir: Path | None = None,
               workers: int = 1, progress: bool = False) -> dict:
     """Simulate the training set once, tune the thresholds, write ``out_settings`` (TOML)."""
-    base = base or Settings()
+    base = base or Settings.preset("fast")
     # Every pose and trial is needed to re-score under other thresholds: no pruning shortcuts.
     sim = base.replace(sitting={"prune_poses": False, "skip_low_poses": False, "skip_unsupported_poses": False,
                                 "futility_stop": False})

@@ -37,6 +37,10 @@ class ExecutorKind(str, Enum):
     ray = "ray"
 
 
+#: The preset the commands run when none is given (``Settings()`` itself is the paper).
+DEFAULT_PRESET = "fast"
+
+
 def _reserve_stdout() -> None:
     """Point fd 1 at /dev/null and keep Python's sys.stdout on the real standard output."""
     if getattr(_reserve_stdout, "done", False):
@@ -65,10 +69,11 @@ def load_settings(settings_file: Optional[Path], preset: Optional[str], engine: 
     from .settings import Settings
 
     if settings_file is not None:
-        # The file overrides the preset given on the command line (or its own ``preset`` key).
-        s = Settings.from_toml(settings_file, base=preset)
+        # The file overrides the preset given on the command line (or its own ``preset`` key,
+        # or the default preset).
+        s = Settings.from_toml(settings_file, base=preset or DEFAULT_PRESET)
     else:
-        s = Settings.preset(preset) if preset else Settings()
+        s = Settings.preset(preset or DEFAULT_PRESET)
     changes = {}
     if engine is not None:
         changes["engine"] = engine.value
@@ -87,7 +92,7 @@ def classify(
     units: Units = typer.Option(Units.m, "--units", help="Unit of the file's coordinates."),
     scale: float = typer.Option(1.0, "--scale", help="Extra uniform scale factor."),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
-    preset: Optional[str] = typer.Option(None, "--preset", help="paper (default), fast, reference or ci."),
+    preset: Optional[str] = typer.Option(None, "--preset", help="fast (default), faithful, paper, paper-fast, reference or ci."),
     engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Processes for the sitting trials."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice."),
@@ -150,7 +155,7 @@ def evaluate(
                                           help="Objects evaluated in parallel (default 1; with --executor ray: "
                                                "the cluster's CPUs)."),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
-    preset: Optional[str] = typer.Option(None, "--preset", help="paper (default), fast, reference or ci."),
+    preset: Optional[str] = typer.Option(None, "--preset", help="fast (default), faithful, paper, paper-fast, reference or ci."),
     engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
     seed: Optional[int] = typer.Option(None, "--seed"),
     timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
@@ -199,7 +204,7 @@ def calibrate(
     out: Path = typer.Option(..., "--out", help="Settings file to write (TOML)."),
     workers: int = typer.Option(1, "--workers", min=1),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="Base settings (TOML)."),
-    preset: Optional[str] = typer.Option(None, "--preset", help="Base preset."),
+    preset: Optional[str] = typer.Option(None, "--preset", help="Base preset (default: fast)."),
     engine: Optional[Engine] = typer.Option(None, "--engine"),
     work: Optional[Path] = typer.Option(None, "--work", help="Folder for the training simulation (resumable)."),
 ):

@@ -335,7 +335,7 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
     """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics."""
     from . import pipeline  # noqa: F401 - loaded before forking, so every worker runs the same code
 
-    s = settings or Settings()
+    s = settings or Settings.preset("fast")
     rows = read_labels(dataset)
     if limit is not None:
         rows = rows[:limit]

@@ -60,7 +60,8 @@ def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m",
     mesh_or_path : str, path-like or trimesh.Trimesh
         A mesh file (OBJ, OFF, STL, PLY, GLB/GLTF) or a mesh, in any orientation.
     settings : Settings, optional
-        Defaults to the paper's settings.
+        Defaults to ``Settings.preset("fast")``, the recommended configuration; pass
+        ``Settings()`` for the paper's protocol and values.
     units, scale :
         Unit of the file's coordinates ("m", "cm", "mm", "in") and an extra factor.
     name : str, optional
@@ -79,7 +80,7 @@ def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m",
     InputError
         The mesh cannot be used (the message names the file and the problem).
     """
-    s = settings or Settings()
+    s = settings or Settings.preset("fast")
     t_start = time.perf_counter()
     if isinstance(mesh_or_path, trimesh.Trimesh):
         label = name or "<mesh>"

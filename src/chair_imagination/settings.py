@@ -447,6 +447,38 @@ class DecisionSettings:
 
 _SECTIONS = ("preprocess", "stability", "agent", "sitting", "affordance", "decision")
 
+#: Preset names, in the order of ``Settings.preset``'s documentation.
+PRESETS = ("fast", "faithful", "paper", "paper-fast", "reference", "ci")
+
+#: Model choices that differ from the paper, each measured on training data and checked on the
+#: dev set (numbers in docs/design.md): a fixed-size agent (metric inputs: a person's size does
+#: not depend on the furniture), the seat-depth condition (thighs on a seat, not on a rail), and
+#: the MuJoCo engine.  They change results, not just speed.
+MODEL_IMPROVEMENTS: dict[str, dict] = {
+    "engine": "mujoco",
+    "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
+    "affordance": {"min_seat_depth_m": 0.02},
+}
+
+#: Shortcuts that leave the protocol's answer unchanged (exactly, or in measured agreement).
+SHORTCUTS: dict[str, dict] = {
+    "stability": {"early_stop": True, "fold_euler_symmetry": True, "solver_iterations": 20},
+    "sitting": {"early_stop": True, "skip_low_poses": True, "prune_poses": True, "solver_iterations": 20,
+                "skip_unsupported_poses": True, "futility_stop": True},
+}
+
+
+def _merge(*parts: dict) -> dict:
+    """Merge preset fragments section by section (later fragments win)."""
+    out: dict = {}
+    for part in parts:
+        for key, value in part.items():
+            if isinstance(value, dict):
+                out[key] = {**out.get(key, {}), **value}
+            else:
+                out[key] = value
+    return out
+
 
 @dataclass(frozen=True)
 class Settings:
@@ -480,23 +512,28 @@ class Settings:
     # ------------------------------------------------------------------ construction
     @classmethod
     def preset(cls, name: str) -> "Settings":
-        """Named starting points.
+        """Named starting points (see ``PRESETS``).
 
         ``"paper"``
-            The paper's protocol and values (the default ``Settings()``; see
-            ``StabilitySettings.equivalence`` for the one place where its measured improvement
-            is the default).
+            The paper's protocol and values: ``Settings()`` (see
+            ``StabilitySettings.equivalence`` for the one place where a measured improvement is
+            the default field value).
         ``"reference"``
             The authors' code's effective behaviour: 15×15 grid, 1200 drop steps, angle metric,
             its equivalence test, zero effective restitution, gravity noise, its contact rule,
             quality and decision rule.
-        ``"fast"``
-            The paper's protocol with the measured shortcuts on (early stop of drops and trials,
-            Euler-symmetry folding, low-pose skipping, exact pose pruning, skipping poses without
-            support in the sitting-height window, the futility stop, 20 solver iterations).
+        ``"faithful"``
+            The paper's full protocol (its grids and fixed step counts, no shortcuts) with the
+            model choices measured to be better (``MODEL_IMPROVEMENTS``).
+        ``"fast"`` (what ``classify`` and ``imagine`` run by default)
+            ``faithful`` with the measured shortcuts (``SHORTCUTS``): early stops, folding of
+            symmetric grid orientations, skipping poses that cannot give a correct sitting,
+            exact pruning, the futility stop, 20 solver iterations.
+        ``"paper-fast"``
+            ``paper`` with the shortcuts (to measure the shortcuts on the paper's model).
         ``"ci"``
-            The fast mode with a coarse drop grid (π/4) and decomposition, for quick tests;
-            not for results.
+            ``fast`` with a coarse drop grid (π/4) and decomposition, for quick tests; not for
+            results.
         """
         base = cls()
         if name == "paper":
@@ -512,20 +549,19 @@ class Settings:
                 decision=dict(candidate_height_mean="correct_trials", quality="reference",
                               rule="reference"),
             )
+        if name == "faithful":
+            return base.replace(preset_name="faithful", **_merge(MODEL_IMPROVEMENTS))
         if name == "fast":
-            return base.replace(
-                preset_name="fast",
-                stability=dict(early_stop=True, fold_euler_symmetry=True, solver_iterations=20),
-                sitting=dict(early_stop=True, skip_low_poses=True, prune_poses=True, solver_iterations=20,
-                             skip_unsupported_poses=True, futility_stop=True),
-            )
+            return base.replace(preset_name="fast", **_merge(MODEL_IMPROVEMENTS, SHORTCUTS))
+        if name == "paper-fast":
+            return base.replace(preset_name="paper-fast", **_merge(SHORTCUTS))
         if name == "ci":
             return cls.preset("fast").replace(
                 preset_name="ci",
                 preprocess=dict(vhacd_resolution=50_000),
                 stability=dict(grid_step_rad=math.pi / 4),
             )
-        raise SettingsError(f"unknown preset {name!r} (choose paper, reference, fast or ci)")
+        raise SettingsError(f"unknown preset {name!r} (choose {', '.join(PRESETS)})")
 
     def replace(self, **changes: Any) -> "Settings":
         """A copy with top-level fields or whole/partial sections replaced.
