@@ -103,11 +103,12 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
     return TopSurface(float(lo[0]), float(lo[1]), cell_m, height, normal)
 
 
-def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_m: float = 0.15) -> np.ndarray:
-    """The point nearest the z axis (x-y) that lies well inside a seat-like top surface.
+def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction: float = 0.8) -> np.ndarray:
+    """The point nearest the z axis (x-y) along the middle of a seat-like top surface.
 
-    "Well inside": at least ``depth_m`` (or 80 % of the deepest available) from the edge of the
-    supporting region, so that a body lands on a surface rather than on a rim.  Returns (0, 0)
+    "Along the middle": at least ``depth_fraction`` of the deepest point's distance from the edge
+    of the supporting region (the mid-depth of a seat, where the paper's origin lies for an
+    ordinary chair), so that a body lands in the seat rather than on its edge.  Returns (0, 0)
     when the z axis itself is over a supporting cell (ordinary chairs: the paper's origin) or
     when nothing supports.
     """
@@ -119,7 +120,7 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_m: float
     if 0 <= i0 < ok.shape[0] and 0 <= j0 < ok.shape[1] and ok[i0, j0]:
         return np.zeros(2)
     depth = seat_depth_map(surface, lo_m, hi_m)
-    good = depth >= min(depth_m, 0.8 * float(depth.max()))
+    good = depth >= depth_fraction * float(depth.max())
     X, Y = surface.centres()
     d2 = np.where(good, X * X + Y * Y, np.inf)
     i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
