@@ -450,14 +450,16 @@ _SECTIONS = ("preprocess", "stability", "agent", "sitting", "affordance", "decis
 #: Preset names, in the order of ``Settings.preset``'s documentation.
 PRESETS = ("fast", "faithful", "paper", "paper-fast", "reference", "ci")
 
-#: Model choices that differ from the paper, each measured on training data and checked on the
-#: dev set (numbers in docs/design.md): a fixed-size agent (metric inputs: a person's size does
-#: not depend on the furniture), the seat-depth condition (thighs on a seat, not on a rail), and
-#: the MuJoCo engine.  They change results, not just speed.
+#: Model choices that differ from the paper, each measured on synthetic training data and on
+#: the dev set (numbers in docs/design.md): a fixed-size agent (metric inputs: a person's size
+#: does not depend on the furniture), the seat-depth condition (thighs on a seat, not on a rail),
+#: drops over the seat where the OBB centre is over empty space (corner sofas), and the MuJoCo
+#: engine.  They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
     "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
-    "affordance": {"min_seat_depth_m": 0.02},
+    "sitting": {"drop_origin": "support"},
+    "affordance": {"min_seat_depth_m": 0.01},
 }
 
 #: Shortcuts that leave the protocol's answer unchanged (exactly, or in measured agreement).
