@@ -8,6 +8,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DEV = ROOT.parent / "shared" / "data" / "dev"
 
+# The Ray tests start private heads without token authentication.  Ray (2.61) reads
+# RAY_AUTH_MODE once, when it is first imported, so the driver's side of that choice must be
+# made here, before any test module imports ray; setting it later (monkeypatch) is ignored.
+os.environ.setdefault("RAY_AUTH_MODE", "disabled")
+
 
 @pytest.fixture(autouse=True, scope="session")
 def _private_cache(tmp_path_factory):
