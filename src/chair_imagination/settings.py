@@ -276,10 +276,11 @@ class SittingSettings:
         The agent's base is released this far above the object's top (15 cm, not scaled).
     drop_origin : {"obb_centre", "support"}
         Where the three drop positions start (at yaw 0, before turning with the object).
-        "obb_centre" (paper): the OBB centre.  "support": the point nearest the OBB centre's
-        vertical that lies over an upward-facing surface in the sitting-height window; the same
-        point for ordinary chairs, but on a seat for objects whose centre is over empty space
-        (corner sofas, L-shaped benches).
+        "obb_centre" (paper): the OBB centre.  "support": the OBB centre when it is over an
+        upward-facing surface in the sitting-height window (every ordinary chair: the paper's
+        trials), else the nearest point at mid-depth of such a surface (80 % of its deepest
+        point's distance from the edge), so that objects whose centre is over empty space
+        (corner sofas, L-shaped benches) are sat on at all (``faithful`` and ``fast``).
     steps : int
         Steps per trial (reference 500; the paper gives none).
     time_step_s : float
