@@ -59,13 +59,12 @@ def ray_head():
     """Address of a private Ray head on 127.0.0.1 with 2 CPUs."""
     port = _free_port()
     tmp = tempfile.mkdtemp(prefix="ray-t-")  # short: Ray's socket paths must fit in 107 bytes
+    # The driver's side of the same choice is made in conftest.py, before Ray is imported.
     env = dict(os.environ, RAY_AUTH_MODE="disabled", RAY_USAGE_STATS_ENABLED="0")
     log = open(os.path.join(tmp, "head.log"), "w")
     cmd = _ray_cli() + ["start", "--head", "--node-ip-address=127.0.0.1", "--num-cpus=2", f"--port={port}",
                         f"--temp-dir={tmp}", "--include-dashboard=false", "--disable-usage-stats", "--block"]
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
-    mp = pytest.MonkeyPatch()
-    mp.setenv("RAY_AUTH_MODE", "disabled")  # the driver side of the same choice (a local test cluster)
     try:
         deadline = time.monotonic() + 180
         while "Ray runtime started" not in Path(log.name).read_text():
@@ -74,7 +73,6 @@ def ray_head():
             time.sleep(0.5)
         yield f"127.0.0.1:{port}"
     finally:
-        mp.undo()
         if ray.is_initialized():
             ray.shutdown()
         proc.terminate()  # `ray start --block` drains the node and stops what it started

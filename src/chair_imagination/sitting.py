@@ -405,15 +405,17 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
-        if s.skip_unsupported_poses and not support.pose_surface(obj, poses[k]).supporting(
+        # The support test and the drop origin read the same raster: build it once per pose.
+        surface = (support.pose_surface(obj, poses[k])
+                   if s.skip_unsupported_poses or s.drop_origin == "support" else None)
+        if s.skip_unsupported_poses and not surface.supporting(
                 a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
         reps = _yaw_representatives(obj, poses[k], s)
         origin = (0.0, 0.0)
         if s.drop_origin == "support":
-            o = support.support_origin(support.pose_surface(obj, poses[k]),
-                                       a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+            o = support.support_origin(surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
             origin = (round(float(o[0]), 9), round(float(o[1]), 9))
         trials, scores = [], []
         status = "evaluated"
