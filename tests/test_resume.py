@@ -2,9 +2,8 @@
 killed evaluation resumes without losing or duplicating anything.
 
 Cheap objects only: toy-size (7 cm) synthetic furniture, whose stable poses all lie below the
-sitting-height window, so the ci preset skips their sitting trials (under a second each), plus one
-30 cm L-shaped post (two poses with sitting trials, about 8 s) that keeps a run going long enough
-to be killed in the middle.
+sitting-height window, so the ci preset skips their sitting trials (under a second each), a
+truncated STL, and one 30 cm L-shaped post (two poses with sitting trials, a few seconds).
 """
 
 from __future__ import annotations
@@ -55,7 +54,7 @@ def l_post(a=0.07, b=0.06, t=0.03, h=0.3) -> trimesh.Trimesh:
     return trimesh.Trimesh(v, f, process=False)
 
 
-#: (file, label, category, mesh builder); the post first so it is still running when others finish.
+#: (file, label, category, mesh builder); the slowest first.
 OBJECTS = [
     ("meshes/post.off", "non_chair", "post", lambda: l_post()),
     ("meshes/chair.obj", "chair", "chair", lambda: toy("four_legged", 0)),
@@ -63,6 +62,10 @@ OBJECTS = [
     ("meshes/table.stl", "non_chair", "table", lambda: toy("table", 2)),
     ("meshes/bowl.glb", "non_chair", "bowl", lambda: toy("bowl", 0)),
     ("meshes/broken.stl", "non_chair", "broken", None),  # a truncated binary STL
+    ("meshes/cup.obj", "non_chair", "cup", lambda: toy("cup", 3)),
+    ("meshes/stool.off", "non_chair", "stool", lambda: toy("stool", 4)),
+    ("meshes/bench.ply", "chair", "chair", lambda: toy("bench_with_back", 5)),
+    ("meshes/box.stl", "non_chair", "box", lambda: toy("box", 6)),
 ]
 
 
@@ -228,19 +231,19 @@ def test_killed_evaluation_resumes_with_every_object_exactly_once(tmp_path):
     run_evaluate(labels, full)
     reference = json.loads((full / "metrics.json").read_text())
 
-    # The same, killed at a random (seeded) moment once at least one result is on disk.
+    # The same, killed at a random (seeded) point of its progress: as soon as k results are on
+    # disk.  A point in the output rather than a delay: how long objects take depends on the
+    # machine (and on the cache the first run filled), how many are left after k lines does not.
     part = tmp_path / "part"
     results = part / "results.jsonl"
-    delay = random.Random(KILL_SEED).uniform(0.0, 1.5)
+    kill_after = random.Random(KILL_SEED).randint(1, len(files) // 2)
     log = (tmp_path / "killed.log").open("w")
     proc = subprocess.Popen(evaluate_cmd(labels, part), stdout=log, stderr=log, start_new_session=True)
     deadline = time.monotonic() + 300
-    while _count_lines(results) < 1:
-        assert proc.poll() is None, "the run ended before writing a result"
-        assert time.monotonic() < deadline, "no result within 300 s"
-        time.sleep(0.05)
-    time.sleep(delay)
-    assert proc.poll() is None, "the run finished before the kill: the test needs a slower object"
+    while _count_lines(results) < kill_after:
+        assert proc.poll() is None, "the run ended before the kill"
+        assert time.monotonic() < deadline, f"fewer than {kill_after} results within 300 s"
+        time.sleep(0.002)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     lines_at_kill = _count_lines(results)
@@ -263,7 +266,7 @@ def test_killed_evaluation_resumes_with_every_object_exactly_once(tmp_path):
     rows = result_lines(part)
     got = [r["file"] for r in rows]
     resumed = json.loads((part / "metrics.json").read_text())
-    print(f"\nkilled {delay:.2f} s after the first result, with {lines_at_kill} of {len(files)} lines written "
+    print(f"\nkilled after result {kill_after}, with {lines_at_kill} of {len(files)} lines written "
           f"(+ half a line for {pending[0]}); rerun: exit {rerun.returncode}, {len(rows)} lines, "
           f"{len(set(got))} distinct files, errors: {[r['file'] for r in rows if 'error' in r]}; "
           f"metrics equal: {comparable_metrics(resumed) == comparable_metrics(reference)}")
