@@ -349,3 +349,40 @@ def test_teleported_drop_equals_a_fresh_drop():
     after_a = drop(w, b, R_b)
     w2, b2 = world()
     np.testing.assert_array_equal(after_a, drop(w2, b2, R_b))
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+def test_step_poses_records_the_same_trajectory_as_single_steps(engine):
+    obj = block_chair()
+    R0 = Rotation.from_euler("xyz", [0.4, 1.1, 0.0]).as_matrix()
+
+    def fresh():
+        w = make_world(engine)
+        w.reset(time_step_s=DT, gravity_mps2=10.0, solver_iterations=20)
+        w.add_ground()
+        b = w.add_object(obj, com_position_m=[0, 0, 0.8], R_world_obb=R0, restitution=0.0, lateral_friction=0.5)
+        return w, b
+
+    w, b = fresh()
+    ref = []
+    for _ in range(130):
+        w.step()
+        ref.append(w.object_pose(b))
+    w.step()  # one step more: the recorded run must leave the same state (warm start included)
+    after_ref = w.object_pose(b)
+    w.close()
+
+    w, b = fresh()
+    pos, rot = [], []
+    for n in (1, 24, 105):  # chunks, as the drop loop records them
+        p, r = w.step_poses(b, n)
+        assert p.shape == (n, 3) and r.shape == (n, 3, 3)
+        pos.append(p)
+        rot.append(r)
+    pos, rot = np.concatenate(pos), np.concatenate(rot)
+    w.step()
+    after = w.object_pose(b)
+    w.close()
+    assert np.array_equal(pos, np.array([p for p, _ in ref]))  # same simulation, bit for bit
+    assert np.abs(rot - np.array([r for _, r in ref])).max() < 1e-12  # quaternion → matrix in numpy
+    assert np.array_equal(after[0], after_ref[0])

@@ -87,3 +87,44 @@ def test_deduplicate_keeps_first_in_grid_order_and_counts():
     assert [p.grid_index for p in poses] == [(0, 0), (0, 2)]
     assert [p.n_drops for p in poses] == [2, 1]
     np.testing.assert_allclose(poses[0].up_in_obb, [0, 0, 1])
+
+
+def _reference_drop(world, body, obj, roll, pitch, s):
+    """The drop as the paper states it, one step and one pose read at a time."""
+    from collections import deque
+
+    R0 = st.R_from_euler(roll, pitch, 0.0)
+    world.set_object_pose(body, com_position_m=st.release_position(obj, R0, s.drop_clearance_m), R_world_obb=R0)
+    inc, prev = deque(maxlen=s.window_steps), None
+    for step in range(1, s.max_steps + 1):
+        world.step()
+        p, R = world.object_pose(body)
+        if prev is not None:
+            inc.append((float(np.linalg.norm(p - prev[0])), st.rotation_change(prev[1], R, s.rotation_metric)))
+        prev = (p, R)
+        if s.early_stop and step % 4 == 0 and len(inc) == s.window_steps and st._calm(inc, s):
+            return True, step, p
+    return len(inc) == s.window_steps and st._calm(inc, s), s.max_steps, p
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+@pytest.mark.parametrize("early_stop", [True, False])
+def test_recorded_drop_equals_the_step_by_step_drop(engine, early_stop):
+    pytest.importorskip(engine if engine == "mujoco" else "pybullet")
+    from test_physics_mujoco import block_chair
+
+    from chair_imagination.physics import make_world
+
+    s = StabilitySettings(early_stop=early_stop, solver_iterations=20, max_steps=600 if early_stop else 300)
+    obj = block_chair()
+    w = make_world(engine)
+    w.reset(time_step_s=s.time_step_s, gravity_mps2=s.gravity_mps2, solver_iterations=s.solver_iterations)
+    w.add_ground()
+    body = w.add_object(obj, com_position_m=[0, 0, 1.0], R_world_obb=np.eye(3), restitution=s.restitution,
+                        lateral_friction=s.lateral_friction)
+    for roll, pitch in [(0.0, 0.0), (0.6, 1.3), (2.2, 0.3), (math.pi, 0.5)]:
+        want = _reference_drop(w, body, obj, roll, pitch, s)
+        got = st.drop(w, body, obj, roll, pitch, s)
+        assert (got.stable, got.steps) == want[:2]
+        assert np.array_equal(got.com_position_m, want[2])
+    w.close()

@@ -175,13 +175,9 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
             if c.count(agent_mod.RIGHT_THIGH) == 0 and c.count(agent_mod.LEFT_THIGH) == 0:
                 end = "fallen"
                 break
-        v_agent, _ = world.velocity(who)
-        v_obj, w_obj = world.velocity(body)
-        qd = world.joint_velocities(who)
-        quiet = (np.linalg.norm(v_agent) < s.settle_base_speed_mps
-                 and np.linalg.norm(v_obj) < s.settle_base_speed_mps
-                 and np.linalg.norm(w_obj) < s.settle_joint_speed_rad_s
-                 and np.all(np.abs(qd[watched]) < s.settle_joint_speed_rad_s))
+        v_agent, v_obj, w_obj, qd_max = world.settle_speeds(who, body, watched)
+        quiet = (v_agent < s.settle_base_speed_mps and v_obj < s.settle_base_speed_mps
+                 and w_obj < s.settle_joint_speed_rad_s and qd_max < s.settle_joint_speed_rad_s)
         calm = calm + check if quiet else 0
         if calm >= s.settle_window_steps:
             end = "settled"

@@ -205,17 +205,78 @@ def drop(world, body: int, obj, roll: float, pitch: float, s: StabilitySettings,
     """Drop the object ``body`` (already in ``world``) from orientation R(roll, pitch, 0)."""
     R0 = R_from_euler(roll, pitch, 0.0)
     world.set_object_pose(body, com_position_m=release_position(obj, R0, s.drop_clearance_m), R_world_obb=R0)
+    if s.gravity_noise_mps2 > 0:
+        return _drop_stepwise(world, body, s, grid_index, rng)
     w = int(s.window_steps)
     n = int(s.max_steps)
-    noise = s.gravity_noise_mps2 > 0
-    # Running sums of the per-step changes over the last w steps (the paper's window).
+    if not s.early_stop:
+        # Only the last w + 1 poses enter the test: run the rest in one call.
+        world.step(max(0, n - w - 1))
+        pos, rot = world.step_poses(body, min(n, w + 1))
+        dp, dr = _increments(pos, rot, s.rotation_metric)
+        stable = len(dp) == w and _calm_sums(dp, dr, s)
+        return DropResult(grid_index, rot[-1], pos[-1], stable, n)
+    # Early stop: the test runs every 4 steps once a full window exists.  The poses are recorded
+    # in chunks (in C where the engine can), and the test is evaluated at every checkpoint of a
+    # chunk; a drop that settles inside a chunk ends at that checkpoint, exactly as if it had
+    # been checked step by step (the few steps simulated past it are discarded).
+    pos_all = np.empty((n, 3))
+    rot_all = np.empty((n, 3, 3))
+    dp_all = np.zeros(n)  # dp_all[k]: change from step k to step k + 1 (step 0 = release)
+    dr_all = np.zeros(n)
+    done = 0
+    while done < n:
+        k = min(_DROP_CHUNK_STEPS, n - done)
+        pos, rot = world.step_poses(body, k)
+        pos_all[done:done + k], rot_all[done:done + k] = pos, rot
+        if done > 0:  # increments need the previous pose: the release pose has none
+            pos, rot = pos_all[done - 1:done + k], rot_all[done - 1:done + k]
+        dp, dr = _increments(pos, rot, s.rotation_metric)
+        first = done if done > 0 else 1  # step index (1-based) of the first increment here
+        dp_all[first - 1:first - 1 + len(dp)] = dp
+        dr_all[first - 1:first - 1 + len(dr)] = dr
+        done += k
+        # Checkpoints: steps t (1-based) with t % 4 == 0 and a full window (t - 1 >= w increments).
+        lo = max(done - k + 1, w + 1)
+        for t in range(lo + (-lo) % 4, done + 1, 4):
+            if _calm_sums(dp_all[t - 1 - w:t - 1], dr_all[t - 1 - w:t - 1], s):
+                return DropResult(grid_index, rot_all[t - 1], pos_all[t - 1], True, t)
+    stable = n - 1 >= w and _calm_sums(dp_all[n - 1 - w:n - 1], dr_all[n - 1 - w:n - 1], s)
+    return DropResult(grid_index, rot_all[n - 1], pos_all[n - 1], bool(stable), n)
+
+
+#: Steps recorded per call in an early-stopping drop: larger chunks mean fewer calls but more
+#: steps simulated past the settling checkpoint (half a chunk per drop on average).
+_DROP_CHUNK_STEPS = 24
+
+
+def _increments(pos: np.ndarray, rot: np.ndarray, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step changes of consecutive poses: position (m) and rotation (see rotation_change)."""
+    dp = np.sqrt(np.einsum("ij,ij->i", np.diff(pos, axis=0), np.diff(pos, axis=0)))
+    if metric == "frobenius":
+        d = np.diff(rot, axis=0).reshape(len(rot) - 1, 9)
+        dr = np.sqrt(np.einsum("ij,ij->i", d, d))
+    else:
+        c = (np.einsum("kij,kij->k", rot[:-1], rot[1:]) - 1.0) / 2.0
+        dr = np.arccos(np.clip(c, -1.0, 1.0))
+    return dp, dr
+
+
+def _calm_sums(dp: np.ndarray, dr: np.ndarray, s: StabilitySettings) -> bool:
+    limit = s.rot_threshold_frobenius if s.rotation_metric == "frobenius" else s.rot_threshold_rad
+    return bool(dp.sum() <= s.pos_threshold_m and dr.sum() <= limit)
+
+
+def _drop_stepwise(world, body: int, s: StabilitySettings, grid_index, rng) -> DropResult:
+    """The drop with gravity noise (the reference's): gravity changes before every step."""
+    w = int(s.window_steps)
+    n = int(s.max_steps)
     increments: deque = deque(maxlen=w)
     prev = None
     p = R = None
     for step in range(1, n + 1):
-        if noise:
-            gx, gy = rng.random(2) * s.gravity_noise_mps2
-            world.set_gravity((gx, gy, -s.gravity_mps2))
+        gx, gy = rng.random(2) * s.gravity_noise_mps2
+        world.set_gravity((gx, gy, -s.gravity_mps2))
         world.step()
         if s.early_stop or step >= n - w:
             p, R = world.object_pose(body)

@@ -112,9 +112,35 @@ class World(ABC):
     def object_pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """(COM position (3,), R_world_obb (3, 3)) of an object."""
 
+    def step_poses(self, body: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Advance ``n`` steps and return the pose of object ``body`` after each of them.
+
+        Returns COM positions (n, 3) in m and orientations R_world_obb (n, 3, 3): row k is
+        what :meth:`object_pose` reads after step k + 1.  Engines that can record a trajectory
+        in C override this (the drop loop is otherwise dominated by per-step Python calls).
+        """
+        n = int(n)
+        pos = np.empty((n, 3))
+        rot = np.empty((n, 3, 3))
+        for k in range(n):
+            self.step()
+            pos[k], rot[k] = self.object_pose(body)
+        return pos, rot
+
     @abstractmethod
     def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """(linear (3,), angular (3,)) velocity of a body's base."""
+
+    def settle_speeds(self, agent: int, obj: int, joints: np.ndarray) -> tuple[float, float, float, float]:
+        """What a sitting trial's settle test reads, in one call: the speeds (m/s) of the agent's
+        base and of the object's COM, the object's angular speed (rad/s), and the largest
+        |rate| (rad/s) of the agent's ``joints`` (indices into the 18 joints)."""
+        v_agent, _ = self.velocity(agent)
+        v_obj, w_obj = self.velocity(obj)
+        qd = self.joint_velocities(agent)
+        joints = np.asarray(joints, int)
+        return (float(np.linalg.norm(v_agent)), float(np.linalg.norm(v_obj)), float(np.linalg.norm(w_obj)),
+                float(np.max(np.abs(qd[joints]))) if joints.size else 0.0)
 
     @abstractmethod
     def agent_base_position(self, agent: int) -> np.ndarray:

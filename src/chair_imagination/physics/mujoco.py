@@ -165,6 +165,23 @@ def _multiccd_options(opt) -> None:
 
 
 # ---------------------------------------------------------------------- small rotations
+def _quats_to_mats(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of quaternions (n, 4), normalised first (as mju_quat2Mat)."""
+    q = quat_wxyz / np.linalg.norm(quat_wxyz, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = w * w + x * x - y * y - z * z
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = w * w - x * x + y * y - z * z
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = w * w - x * x - y * y + z * z
+    return R
+
+
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, float).reshape(9))
@@ -265,6 +282,7 @@ class MujocoWorld(World):
         #: Collision capsules per link (agent link index -> count); the union is the link's capsule.
         self.capsule_segments = {agent_mod.RIGHT_THIGH: n, agent_mod.LEFT_THIGH: n}
         self._cache: dict = {}
+        self._rollout = None  # mujoco.rollout.Rollout, made on first use
         self._opts = dict(time_step_s=1.0 / 240.0, gravity=(0.0, 0.0, -10.0), iterations=50)
         self._clear()
 
@@ -349,6 +367,31 @@ class MujocoWorld(World):
             mujoco.mj_step(self.model, self.data, nstep=n)
             self._kin_time = None
 
+    def step_poses(self, body: int, n: int):
+        """:meth:`World.step_poses` through ``mujoco.rollout``: the steps and the recording run
+        in C.  Bitwise the same trajectory as ``n`` calls of ``step`` (the rollout starts from
+        the data's full physics state and warm start, and leaves the data at its last step,
+        warm start included: measured on a dev chair's drop)."""
+        self._ensure()
+        o = self._layout.objects[body]
+        n = int(n)
+        if o["mocap"] >= 0 or n <= 0:
+            return super().step_poses(body, n)
+        from mujoco import rollout
+
+        m, d = self.model, self.data
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state0 = np.empty(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, state0, spec)
+        if self._rollout is None:
+            self._rollout = rollout.Rollout(nthread=0)
+        states, _ = self._rollout.rollout(m, d, state0[None], nstep=n,
+                                          initial_warmstart=d.qacc_warmstart.copy()[None])
+        self._kin_time = None
+        # The full physics state starts with the time, then qpos (mjtState's bit order).
+        q = states[0, :, 1 + o["qadr"]:1 + o["qadr"] + 7]
+        return q[:, :3].copy(), _quats_to_mats(q[:, 3:7])
+
     # ------------------------------------------------------------------ reads
     def object_pose(self, body: int):
         self._ensure()
@@ -377,6 +420,29 @@ class MujocoWorld(World):
         w_world = np.zeros(3)
         mujoco.mju_rotVecQuat(w_world, v[3:6], quat / np.linalg.norm(quat))  # local -> world
         return v[:3].copy(), w_world
+
+    def settle_speeds(self, agent: int, obj: int, joints: np.ndarray):
+        # One read of qvel (the per-step check of every sitting trial).  A free joint's angular
+        # velocity is in the body frame; its norm is the world-frame angular speed.
+        self._ensure()
+        a = self._layout.agents[agent]
+        o = self._layout.objects[obj]
+        qvel = self.data.qvel
+        key = (agent, obj, tuple(int(j) for j in joints))
+        idx = a.setdefault("_settle_idx", {}).get(key)
+        if idx is None:
+            vadr = dict(zip((int(j) for j in a["hinge_joints"]), (int(v) for v in a["hinge_vadr"])))
+            idx = np.array([vadr[int(j)] for j in joints if int(j) in vadr], int)
+            a["_settle_idx"][key] = idx
+        v_a = qvel[a["vadr"]:a["vadr"] + 3]
+        if o["mocap"] >= 0:
+            v_o = w_o = 0.0
+        else:
+            v = qvel[o["vadr"]:o["vadr"] + 6]
+            v_o = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            w_o = math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
+        q = float(np.max(np.abs(qvel[idx]))) if idx.size else 0.0
+        return math.sqrt(v_a[0] * v_a[0] + v_a[1] * v_a[1] + v_a[2] * v_a[2]), v_o, w_o, q
 
     def agent_base_position(self, agent: int) -> np.ndarray:
         self._ensure()
@@ -471,6 +537,9 @@ class MujocoWorld(World):
     def close(self) -> None:
         self._clear()
         self._cache.clear()
+        if self._rollout is not None:
+            self._rollout.close()
+            self._rollout = None
 
     # ------------------------------------------------------------------ internals
     def _new_handle(self) -> int:
