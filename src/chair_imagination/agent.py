@@ -213,6 +213,21 @@ class AgentModel:
         """Height of the body's bounding box in the zero configuration."""
         return 6.2574 * self.scale
 
+    @property
+    def thigh_radius_m(self) -> float:
+        """Radius of the thigh capsules (m)."""
+        return self.scale * next(spec.radius for spec in LINKS if spec.name == "right_hip")
+
+    @property
+    def pelvis_floor_height_m(self) -> float:
+        """Highest the base frame (hip level) can be while the pelvis sphere touches a floor.
+
+        The pelvis is a sphere of radius r whose centre lies a distance d from the base frame,
+        so a pelvis resting on the floor puts the base at most r + d above it (m).
+        """
+        root = next(spec for spec in LINKS if spec.name == "root")
+        return self.scale * (root.radius + float(np.linalg.norm(root.offset)))
+
 
 def build_agent(extents_m, s: AgentSettings | None = None) -> AgentModel:
     """The agent scaled to an object with OBB extents ``extents_m`` (method sheet §4.4)."""

@@ -300,9 +300,11 @@ class SittingSettings:
         weighed by the joint score stayed below the tolerances below for this many steps.
     settle_base_speed_mps, settle_joint_speed_rad_s : float
         Speed tolerances of that test (linear speeds; angular speeds and joint rates).
-    fallen_pelvis_height_m : float
-        Early stop: the trial has failed once the agent's base (hip level) is below this height,
-        the agent touches the floor and no thigh touches the object.
+    fallen_pelvis_margin_m : float
+        Early stop: the trial has failed once the agent lies on the floor: its base (hip level)
+        less than this above the height at which the pelvis sphere rests on the floor
+        (``AgentModel.pelvis_floor_height_m``: 0.17 m for the 1.69 m body), the agent touching
+        the floor and no thigh touching the object.
     skip_low_poses : bool
         Skip stable poses whose top is below ``AffordanceSettings.H_min``: no thigh contact can
         then lie inside the sitting-height window, so N = 0 there by construction.
@@ -313,6 +315,12 @@ class SittingSettings:
         Skip stable poses whose top surface (what a body dropped from above lands on) has no part
         in the sitting-height window with a slope within 60° of horizontal: the thighs of a
         correct sitting need support there (fast mode).
+    skip_narrow_poses : bool
+        Skip stable poses whose supporting top surface in the sitting-height window (gaps up to
+        4 cm bridged, as for the seat depth) is nowhere as deep, from its edge, as the agent's
+        thigh is thick in radius (5.9 cm for the 1.69 m body): rims, rails and edges that
+        cannot hold a thigh's cross-section (fast mode; on the dev set every pose whose trials
+        came near a sitting had a seat at least 9.8 cm deep).
     futility_stop : bool
         Run a pose's trials in chunks of one trial per yaw (chunk c: yaw y at drop position
         (y + c) mod 3) and stop after a chunk if no trial so far came close to a sitting (both
@@ -343,10 +351,11 @@ class SittingSettings:
     settle_window_steps: int = 48
     settle_base_speed_mps: float = 0.01
     settle_joint_speed_rad_s: float = 0.05
-    fallen_pelvis_height_m: float = 0.1
+    fallen_pelvis_margin_m: float = 0.02
     skip_low_poses: bool = False
     prune_poses: bool = False
     skip_unsupported_poses: bool = False
+    skip_narrow_poses: bool = False
     futility_stop: bool = False
     fold_symmetric_yaws: bool = False
     symmetry_tolerance_m: float = 0.01
@@ -467,7 +476,7 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
 SHORTCUTS: dict[str, dict] = {
     "stability": {"early_stop": True, "fold_euler_symmetry": True, "solver_iterations": 20},
     "sitting": {"early_stop": True, "skip_low_poses": True, "prune_poses": True, "solver_iterations": 20,
-                "skip_unsupported_poses": True, "futility_stop": True},
+                "skip_unsupported_poses": True, "skip_narrow_poses": True, "futility_stop": True},
 }
 
 
@@ -635,11 +644,20 @@ def _hints(cls: type) -> dict[str, Any]:
     return get_type_hints(cls)
 
 
+#: Settings that no longer exist, with what to write instead (files written before the change).
+_REPLACED = {
+    "sitting.fallen_pelvis_height_m": "use sitting.fallen_pelvis_margin_m, a margin above the height at which "
+                                      "the agent's pelvis rests on the floor (default 0.02 m)",
+}
+
+
 def _section_from_dict(cls: type, data: dict[str, Any], *, base: Any, where: str) -> Any:
     hints = _hints(cls)
     kwargs = {}
     for key, value in data.items():
         if key not in hints:
+            if f"{where}.{key}" in _REPLACED:
+                raise SettingsError(f"setting {where}.{key} was replaced: {_REPLACED[f'{where}.{key}']}")
             raise SettingsError(f"unknown setting {where}.{key}")
         kwargs[key] = _coerce(f"{where}.{key}", value, hints[key])
     return dataclasses.replace(base, **kwargs)

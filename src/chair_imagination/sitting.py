@@ -139,8 +139,8 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
 
     Early stop (``sitting.early_stop``): the trial ends once the pelvis, the object and every
     joint that the joint score weighs have been still for ``settle_window_steps``, or once the
-    agent lies on the floor (pelvis below ``fallen_pelvis_height_m``, touching the ground, no
-    thigh on the object), from where no correct sitting can follow.  Unweighted joints (neck,
+    agent lies on the floor (the pelvis within ``fallen_pelvis_margin_m`` of resting on it,
+    touching the ground, no thigh on the object), from where no correct sitting can follow.  Unweighted joints (neck,
     shoulders) may swing on for long after the body is at rest and are not waited for.
     """
     s = settings.sitting
@@ -160,6 +160,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     steps = 0
     check = 4
     total = int(s.steps)
+    fallen_z = agent.pelvis_floor_height_m + s.fallen_pelvis_margin_m
     while steps < total:
         # Without a recorder, step between checks in one call (the engine loops in C).
         n = 1 if recorder is not None else (min(check, total - steps) if s.early_stop else total - steps)
@@ -170,7 +171,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
         if not s.early_stop or steps % check:
             continue
         base_pos = world.agent_base_position(who)
-        if base_pos[2] < s.fallen_pelvis_height_m and world.touches_ground(who):
+        if base_pos[2] < fallen_z and world.touches_ground(who):
             c = world.contacts(who, body)
             if c.count(agent_mod.RIGHT_THIGH) == 0 and c.count(agent_mod.LEFT_THIGH) == 0:
                 end = "fallen"
@@ -309,7 +310,8 @@ class PoseOutcome:
     status : str
         "evaluated"; "skipped_low" (top below H_min: no correct sitting possible); "pruned"
         (could not beat the candidate even if every trial were correct); "skipped_unsupported"
-        (no upward-facing surface in the sitting-height window); "abandoned" (futility stop:
+        (no upward-facing surface in the sitting-height window); "skipped_narrow" (that surface
+        is nowhere deeper than a thigh's radius); "abandoned" (futility stop:
         no trial of the first drop position(s) came close to a sitting; partial scores kept).
     top_height_m : float
         Height of the object's top in this pose.
@@ -408,6 +410,11 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
                 a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
+        if s.skip_narrow_poses:
+            _, depth = _seat_depth(obj, poses[k], k, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+            if float(depth.max(initial=0.0)) < agent.thigh_radius_m:
+                outcomes[k] = PoseOutcome(k, "skipped_narrow", tops[k])
+                continue
         reps = _yaw_representatives(obj, poses[k], s)
         origin = (0.0, 0.0)
         if s.drop_origin == "support":
