@@ -72,3 +72,14 @@ def test_urdf_is_scaled_and_complete():
 def test_capsule_inertia_limits():
     # a capsule of zero length is a sphere
     np.testing.assert_allclose(A._capsule_inertia(2.0, 0.5, 0.0), 0.4 * 2.0 * 0.25 * np.ones(3))
+
+
+def test_pelvis_floor_height_and_thigh_radius_follow_the_body_scale():
+    from chair_imagination.agent import AgentModel
+    from chair_imagination.settings import AgentSettings
+
+    for scale in (0.2, 0.27):
+        m = AgentModel(scale=scale, link_masses_kg=(1.0,) * 18, settings=AgentSettings())
+        # pelvis sphere radius 0.36 and its centre 0.28 from the base frame (unit body)
+        assert abs(m.pelvis_floor_height_m - scale * (0.36 + 0.28)) < 1e-12
+        assert abs(m.thigh_radius_m - scale * 0.22) < 1e-12

@@ -66,3 +66,12 @@ def test_replace_with_partial_sections():
     assert s.decision.S_thr == 4.0 and s.decision.N_thr == 4 and s.workers == 2
     with pytest.raises(SettingsError):
         Settings().replace(decision={"bogus": 1})
+
+
+def test_a_replaced_setting_names_its_successor():
+    import pytest
+
+    from chair_imagination.settings import Settings, SettingsError
+
+    with pytest.raises(SettingsError, match="fallen_pelvis_margin_m"):
+        Settings.from_dict({"sitting": {"fallen_pelvis_height_m": 0.1}})

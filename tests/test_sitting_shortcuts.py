@@ -1,0 +1,55 @@
+"""Pose shortcuts of the sitting stage that are decided from geometry alone (no simulation)."""
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from chair_imagination import sitting
+from chair_imagination.agent import build_agent
+from chair_imagination.preprocess import PreparedObject
+from chair_imagination.settings import Settings
+from chair_imagination.stability import StablePose
+
+
+def _box(extents) -> PreparedObject:
+    ex = np.asarray(extents, float)
+    v = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * ex / 2
+    f = ConvexHull(v).simplices.astype(np.int64)
+    m = 600.0 * float(np.prod(ex))
+    I = m / 12.0 * np.diag([ex[1] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[1] ** 2])
+    return PreparedObject(name="box", R_obb_from_mesh=np.eye(3), t_obb_from_mesh_m=np.zeros(3), extents_m=ex,
+                          vertices_obb_m=v, faces=f, hulls=((v, f),), mass_kg=m, com_obb_m=np.zeros(3),
+                          inertia_obb_kgm2=I)
+
+
+class _NoTrials:
+    """A trial runner that records what it was asked to run and fails every trial."""
+
+    def __init__(self):
+        self.asked = 0
+
+    def run(self, specs):
+        self.asked += len(specs)
+        raise RuntimeError("trials ran")
+
+
+@pytest.mark.parametrize("width_m, skipped", [(0.06, True), (0.10, True), (0.40, False)])
+def test_a_pose_whose_top_cannot_hold_a_thigh_is_skipped_before_any_trial(width_m, skipped):
+    # A plank standing on its long edge: its top is a strip width_m wide at 0.45 m, in the window.
+    obj = _box([width_m, 1.2, 0.45])
+    pose = StablePose(np.eye(3), np.array([0.0, 0.0, 0.225]), (0, 0))
+    s = Settings.preset("fast")
+    agent = build_agent(obj.extents_m, s.agent)
+    assert agent.thigh_radius_m == pytest.approx(0.0594)
+    runner = _NoTrials()
+    if skipped:
+        out = sitting.imagine_functional_poses(obj, [pose], agent, s, runner)
+        assert out[0].status == "skipped_narrow" and runner.asked == 0
+    else:  # 20 cm deep in its middle: a seat; its trials must run
+        with pytest.raises(RuntimeError, match="trials ran"):
+            sitting.imagine_functional_poses(obj, [pose], agent, s, runner)
+        assert runner.asked > 0
+    # without the shortcut the narrow top is tried too
+    runner = _NoTrials()
+    with pytest.raises(RuntimeError, match="trials ran"):
+        sitting.imagine_functional_poses(obj, [pose], agent, s.replace(sitting={"skip_narrow_poses": False}), runner)
