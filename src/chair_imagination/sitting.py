@@ -140,8 +140,9 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     Early stop (``sitting.early_stop``): the trial ends once the pelvis, the object and every
     joint that the joint score weighs have been still for ``settle_window_steps``, or once the
     agent lies on the floor (the pelvis within ``fallen_pelvis_margin_m`` of resting on it,
-    touching the ground, no thigh on the object), from where no correct sitting can follow.  Unweighted joints (neck,
-    shoulders) may swing on for long after the body is at rest and are not waited for.
+    touching the ground, no thigh on the object), from where no correct sitting can follow.
+    Unweighted joints (neck, shoulders) may swing on for long after the body is at rest and are
+    not waited for.
     """
     s = settings.sitting
     s_agent = settings.agent
