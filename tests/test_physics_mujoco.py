@@ -386,3 +386,21 @@ def test_step_poses_records_the_same_trajectory_as_single_steps(engine):
     assert np.array_equal(pos, np.array([p for p, _ in ref]))  # same simulation, bit for bit
     assert np.abs(rot - np.array([r for _, r in ref])).max() < 1e-12  # quaternion → matrix in numpy
     assert np.array_equal(after[0], after_ref[0])
+
+
+def test_vectorised_quaternion_to_matrix_matches_mujoco():
+    import mujoco
+
+    from chair_imagination.physics.mujoco import _quats_to_mats
+
+    q = np.random.default_rng(3).normal(size=(200, 4))
+    q[0] = (1.0, 0.0, 0.0, 0.0)
+    q[1] = (2.0, 0.0, 0.0, 0.0)  # not normalised
+    want = []
+    for row in q:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, row / np.linalg.norm(row))
+        want.append(R.reshape(3, 3))
+    got = _quats_to_mats(q)
+    assert np.abs(got - np.array(want)).max() < 1e-14
+    assert np.abs(np.einsum("nij,nkj->nik", got, got) - np.eye(3)).max() < 1e-14

@@ -165,21 +165,38 @@ def _multiccd_options(opt) -> None:
 
 
 # ---------------------------------------------------------------------- small rotations
+def _quat_products_basis() -> np.ndarray:
+    """T (4, 4, 9) with R(q).ravel()[k] = Σ_ij T[i, j, k]·q_i·q_j for a unit quaternion (w, x, y, z)."""
+    T = np.zeros((4, 4, 9))
+    for k, terms in enumerate((
+            ((0, 0, 1), (1, 1, 1), (2, 2, -1), (3, 3, -1)),  # R00 = w² + x² − y² − z²
+            ((1, 2, 2), (0, 3, -2)),                          # R01 = 2(xy − wz)
+            ((1, 3, 2), (0, 2, 2)),                           # R02 = 2(xz + wy)
+            ((1, 2, 2), (0, 3, 2)),                           # R10 = 2(xy + wz)
+            ((0, 0, 1), (1, 1, -1), (2, 2, 1), (3, 3, -1)),  # R11
+            ((2, 3, 2), (0, 1, -2)),                          # R12 = 2(yz − wx)
+            ((1, 3, 2), (0, 2, -2)),                          # R20 = 2(xz − wy)
+            ((2, 3, 2), (0, 1, 2)),                           # R21 = 2(yz + wx)
+            ((0, 0, 1), (1, 1, -1), (2, 2, -1), (3, 3, 1)),  # R22
+    )):
+        for i, j, c in terms:
+            if i == j:
+                T[i, i, k] = c
+            else:  # split a cross term evenly over (i, j) and (j, i)
+                T[i, j, k] = T[j, i, k] = c / 2
+    return T
+
+
+_QUAT_BASIS = _quat_products_basis().reshape(16, 9)
+
+
 def _quats_to_mats(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) of quaternions (n, 4), normalised first (as mju_quat2Mat)."""
-    q = quat_wxyz / np.linalg.norm(quat_wxyz, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    R = np.empty((len(q), 3, 3))
-    R[:, 0, 0] = w * w + x * x - y * y - z * z
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = w * w - x * x + y * y - z * z
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = w * w - x * x - y * y + z * z
-    return R
+    """Rotation matrices (n, 3, 3) of quaternions (n, 4), normalised first (as mju_quat2Mat).
+
+    One matrix product instead of a loop of ``mju_quat2Mat`` calls: the drop loop converts every
+    recorded step.  Equal to MuJoCo's matrices to rounding (1e-15)."""
+    q = quat_wxyz / np.sqrt(np.einsum("ni,ni->n", quat_wxyz, quat_wxyz))[:, None]
+    return ((q[:, :, None] * q[:, None, :]).reshape(len(q), 16) @ _QUAT_BASIS).reshape(-1, 3, 3)
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
@@ -381,12 +398,18 @@ class MujocoWorld(World):
 
         m, d = self.model, self.data
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        state0 = np.empty(mujoco.mj_stateSize(m, spec))
-        mujoco.mj_getState(m, d, state0, spec)
+        nstate = mujoco.mj_stateSize(m, spec)
+        state0 = np.empty((1, nstate))
+        mujoco.mj_getState(m, d, state0[0], spec)
         if self._rollout is None:
             self._rollout = rollout.Rollout(nthread=0)
-        states, _ = self._rollout.rollout(m, d, state0[None], nstep=n,
-                                          initial_warmstart=d.qacc_warmstart.copy()[None])
+        # Shapes are right by construction: skip the wrapper's checks and tiling (a drop makes
+        # about ten of these calls, and the checks cost more than the 24 steps they record).
+        states = np.empty((1, n, nstate))
+        self._rollout.rollout([m], [d], state0, skip_checks=True, nstep=n,
+                              control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                              initial_warmstart=d.qacc_warmstart.reshape(1, -1).copy(), state=states,
+                              sensordata=np.empty((1, n, m.nsensordata)))
         self._kin_time = None
         # The full physics state starts with the time, then qpos (mjtState's bit order).
         q = states[0, :, 1 + o["qadr"]:1 + o["qadr"] + 7]
