@@ -146,7 +146,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     """
     s = settings.sitting
     s_agent = settings.agent
-    watched = np.flatnonzero(np.asarray(settings.affordance.joint_weights) > 0)
+    watched = tuple(int(j) for j in np.flatnonzero(np.asarray(settings.affordance.joint_weights) > 0))
     R, com, base = trial_placement(obj, pose, spec, s)
     world.reset(time_step_s=s.time_step_s, gravity_mps2=s.gravity_mps2, solver_iterations=s.solver_iterations)
     world.add_ground(lateral_friction=1.0)

@@ -131,10 +131,10 @@ class World(ABC):
     def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """(linear (3,), angular (3,)) velocity of a body's base."""
 
-    def settle_speeds(self, agent: int, obj: int, joints: np.ndarray) -> tuple[float, float, float, float]:
+    def settle_speeds(self, agent: int, obj: int, joints) -> tuple[float, float, float, float]:
         """What a sitting trial's settle test reads, in one call: the speeds (m/s) of the agent's
         base and of the object's COM, the object's angular speed (rad/s), and the largest
-        |rate| (rad/s) of the agent's ``joints`` (indices into the 18 joints)."""
+        |rate| (rad/s) of the agent's ``joints`` (a tuple of indices into the 18 joints)."""
         v_agent, _ = self.velocity(agent)
         v_obj, w_obj = self.velocity(obj)
         qd = self.joint_velocities(agent)

@@ -444,14 +444,14 @@ class MujocoWorld(World):
         mujoco.mju_rotVecQuat(w_world, v[3:6], quat / np.linalg.norm(quat))  # local -> world
         return v[:3].copy(), w_world
 
-    def settle_speeds(self, agent: int, obj: int, joints: np.ndarray):
+    def settle_speeds(self, agent: int, obj: int, joints):
         # One read of qvel (the per-step check of every sitting trial).  A free joint's angular
         # velocity is in the body frame; its norm is the world-frame angular speed.
         self._ensure()
         a = self._layout.agents[agent]
         o = self._layout.objects[obj]
         qvel = self.data.qvel
-        key = (agent, obj, tuple(int(j) for j in joints))
+        key = (agent, obj, joints if isinstance(joints, tuple) else tuple(int(j) for j in joints))
         idx = a.setdefault("_settle_idx", {}).get(key)
         if idx is None:
             vadr = dict(zip((int(j) for j in a["hinge_joints"]), (int(v) for v in a["hinge_vadr"])))
@@ -464,7 +464,7 @@ class MujocoWorld(World):
             v = qvel[o["vadr"]:o["vadr"] + 6]
             v_o = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
             w_o = math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
-        q = float(np.max(np.abs(qvel[idx]))) if idx.size else 0.0
+        q = float(np.abs(qvel[idx]).max()) if idx.size else 0.0
         return math.sqrt(v_a[0] * v_a[0] + v_a[1] * v_a[1] + v_a[2] * v_a[2]), v_o, w_o, q
 
     def agent_base_position(self, agent: int) -> np.ndarray:
