@@ -1,9 +1,10 @@
 """Determinism: the same input gives bit-identical verdicts whatever the rerun, the number of
 workers or the order of the objects (timings, memory figures and cache flags aside).
 
-Cheap objects (see tests/test_resume.py): an L-shaped post that runs sitting trials in two poses
-(V-HACD decomposition, about 8 s with the ci preset) and toy-size furniture whose poses are all
-below the sitting window.  Reruns use a fresh decomposition cache, so the decomposition itself is
+Cheap objects (see tests/test_resume.py): an L-shaped block 20 cm across with 14 cm arms, whose
+eight stable poses each run a chunk of sitting trials (V-HACD decomposition, about 5 s with the
+ci preset; a thinner post's poses are all skipped as too narrow to sit on), and toy-size
+furniture whose poses are all below the sitting window.  Reruns use a fresh decomposition cache, so the decomposition itself is
 recomputed and compared too.
 """
 
@@ -29,7 +30,7 @@ def toy(kind: str, seed: int, size_m: float = 0.07) -> trimesh.Trimesh:
     return mesh
 
 
-def l_post(a=0.07, b=0.06, t=0.03, h=0.3) -> trimesh.Trimesh:
+def l_post(a=0.2, b=0.2, t=0.14, h=0.3) -> trimesh.Trimesh:
     poly = [(0, 0), (a, 0), (a, t), (t, t), (t, b), (0, b)]
     n = len(poly)
     v = [(x, y, 0.0) for x, y in poly] + [(x, y, h) for x, y in poly]

@@ -3,7 +3,8 @@ killed evaluation resumes without losing or duplicating anything.
 
 Cheap objects only: toy-size (7 cm) synthetic furniture, whose stable poses all lie below the
 sitting-height window, so the ci preset skips their sitting trials (under a second each), a
-truncated STL, and one 30 cm L-shaped post (two poses with sitting trials, a few seconds).
+truncated STL, and a 30 cm L-shaped post (V-HACD decomposition; its poses are too narrow or too
+low for sitting trials).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def l_post(a=0.07, b=0.06, t=0.03, h=0.3) -> trimesh.Trimesh:
     return trimesh.Trimesh(v, f, process=False)
 
 
-#: (file, label, category, mesh builder); the slowest first.
+#: (file, label, category, mesh builder).
 OBJECTS = [
     ("meshes/post.off", "non_chair", "post", lambda: l_post()),
     ("meshes/chair.obj", "chair", "chair", lambda: toy("four_legged", 0)),
