@@ -147,10 +147,8 @@ def is_settled(positions_m: np.ndarray, rotations: np.ndarray, s: StabilitySetti
     rotations : (w + 1, 3, 3) float
         Orientations at the same steps.
     """
-    dp = np.linalg.norm(np.diff(positions_m, axis=0), axis=1).sum()
-    increments = [(0.0, rotation_change(rotations[k - 1], rotations[k], s.rotation_metric))
-                  for k in range(1, len(rotations))]
-    return bool(dp <= s.pos_threshold_m and _calm(increments, s))
+    dp, dr = _increments(np.asarray(positions_m, float), np.asarray(rotations, float), s.rotation_metric)
+    return _calm_sums(dp, dr, s)
 
 
 def equivalent(R_a: np.ndarray, z_a: float, R_b: np.ndarray, z_b: float, s: StabilitySettings) -> bool:
@@ -252,7 +250,8 @@ _DROP_CHUNK_STEPS = 24
 
 def _increments(pos: np.ndarray, rot: np.ndarray, metric: str) -> tuple[np.ndarray, np.ndarray]:
     """Per-step changes of consecutive poses: position (m) and rotation (see rotation_change)."""
-    dp = np.sqrt(np.einsum("ij,ij->i", np.diff(pos, axis=0), np.diff(pos, axis=0)))
+    d_pos = np.diff(pos, axis=0)
+    dp = np.sqrt(np.einsum("ij,ij->i", d_pos, d_pos))
     if metric == "frobenius":
         d = np.diff(rot, axis=0).reshape(len(rot) - 1, 9)
         dr = np.sqrt(np.einsum("ij,ij->i", d, d))
@@ -262,9 +261,13 @@ def _increments(pos: np.ndarray, rot: np.ndarray, metric: str) -> tuple[np.ndarr
     return dp, dr
 
 
+def _rot_limit(s: StabilitySettings) -> float:
+    return s.rot_threshold_frobenius if s.rotation_metric == "frobenius" else s.rot_threshold_rad
+
+
 def _calm_sums(dp: np.ndarray, dr: np.ndarray, s: StabilitySettings) -> bool:
-    limit = s.rot_threshold_frobenius if s.rotation_metric == "frobenius" else s.rot_threshold_rad
-    return bool(dp.sum() <= s.pos_threshold_m and dr.sum() <= limit)
+    """The settle test on per-step changes given as arrays (the recorded drops)."""
+    return bool(dp.sum() <= s.pos_threshold_m and dr.sum() <= _rot_limit(s))
 
 
 def _drop_stepwise(world, body: int, s: StabilitySettings, grid_index, rng) -> DropResult:
@@ -291,10 +294,10 @@ def _drop_stepwise(world, body: int, s: StabilitySettings, grid_index, rng) -> D
 
 
 def _calm(increments, s: StabilitySettings) -> bool:
+    """The settle test on (position, rotation) change pairs, summed in order (stepwise drops)."""
     dp = sum(d for d, _ in increments)
     dr = sum(r for _, r in increments)
-    limit = s.rot_threshold_frobenius if s.rotation_metric == "frobenius" else s.rot_threshold_rad
-    return dp <= s.pos_threshold_m and dr <= limit
+    return dp <= s.pos_threshold_m and dr <= _rot_limit(s)
 
 
 def imagine_stable_poses(world, obj, s: StabilitySettings, *, seed: int = 0):

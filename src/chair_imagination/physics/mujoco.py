@@ -451,11 +451,13 @@ class MujocoWorld(World):
         a = self._layout.agents[agent]
         o = self._layout.objects[obj]
         qvel = self.data.qvel
-        key = (agent, obj, joints if isinstance(joints, tuple) else tuple(int(j) for j in joints))
+        # The qvel addresses of the watched joints depend only on this agent's layout (locked
+        # joints have none: they read rate 0).
+        key = joints if isinstance(joints, tuple) else tuple(int(j) for j in joints)
         idx = a.setdefault("_settle_idx", {}).get(key)
         if idx is None:
             vadr = dict(zip((int(j) for j in a["hinge_joints"]), (int(v) for v in a["hinge_vadr"])))
-            idx = np.array([vadr[int(j)] for j in joints if int(j) in vadr], int)
+            idx = np.array([vadr[j] for j in key if j in vadr], int)
             a["_settle_idx"][key] = idx
         v_a = qvel[a["vadr"]:a["vadr"] + 3]
         if o["mocap"] >= 0:
