@@ -404,3 +404,25 @@ def test_vectorised_quaternion_to_matrix_matches_mujoco():
     got = _quats_to_mats(q)
     assert np.abs(got - np.array(want)).max() < 1e-14
     assert np.abs(np.einsum("nij,nkj->nik", got, got) - np.eye(3)).max() < 1e-14
+
+
+@pytest.mark.parametrize("upper_arms", [True, False])
+def test_scored_axes_are_the_link_frames_axes(upper_arms):
+    from chair_imagination.physics import World
+    from chair_imagination.settings import AgentSettings
+
+    agent = agent_mod.build_agent([0.4, 0.45, 0.9], AgentSettings(upper_arms=upper_arms))
+    obj = block_chair()
+    with new_world() as w:
+        w.add_ground()
+        b = w.add_object(obj, com_position_m=obj.com_obb_m + [0.0, 0.0, 0.225], R_world_obb=np.eye(3),
+                         restitution=0.0, lateral_friction=1.0)
+        a = w.add_agent(agent, base_position_m=[0.3, 0.1, 0.8], base_quaternion_xyzw=BASE_QUAT,
+                        joint_positions=agent_mod.C_PRE)
+        for _ in range(4):
+            w.step(37)
+            fast = w.scored_axes(a)
+            generic = World.scored_axes(w, a)  # the engine-independent definition
+            np.testing.assert_allclose(fast, generic, atol=1e-12)
+            np.testing.assert_allclose(np.linalg.norm(fast, axis=1), 1.0, atol=1e-9)
+        assert b != a

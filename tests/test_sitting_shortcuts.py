@@ -53,3 +53,31 @@ def test_a_pose_whose_top_cannot_hold_a_thigh_is_skipped_before_any_trial(width_
     runner = _NoTrials()
     with pytest.raises(RuntimeError, match="trials ran"):
         sitting.imagine_functional_poses(obj, [pose], agent, s.replace(sitting={"skip_narrow_poses": False}), runner)
+
+
+def test_a_trial_that_tumbles_off_a_post_stops_early_and_fails():
+    pytest.importorskip("mujoco")
+    from chair_imagination import affordance
+    from chair_imagination import agent as agent_mod
+    from chair_imagination.physics import make_world
+
+    # The body dropped onto the 12 cm top of a 0.9 m post turns over and falls off it.
+    obj = _box([0.12, 0.12, 0.9])
+    pose = StablePose(np.eye(3), np.array([0.0, 0.0, 0.45]), (0, 0))
+    s = Settings.preset("fast")
+    a = s.affordance
+    agent = build_agent(obj.extents_m, s.agent)
+    ref = agent_mod.link_reference_axes(a.link_reference)
+    spec = sitting.TrialSpec(0, 0, 0, (0.0, 0.0))
+    with make_world("mujoco") as w:
+        t = sitting.run_trial(w, obj, pose, agent, spec, s)
+        off = sitting.run_trial(w, obj, pose, agent, spec, s.replace(sitting={"tumbled_link_score": 0.0}))
+        again = sitting.run_trial(w, obj, pose, agent, spec, s)
+    L = affordance.link_score(t.scored_axes, ref, a.link_weights, a.link_threefold)
+    assert t.end == "tumbled" and s.sitting.tumbled_after_steps <= t.steps < off.steps
+    assert L > s.sitting.tumbled_link_score
+    assert off.end != "tumbled"
+    assert not affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts, t.thigh_contact_z_m,
+                                      a, agent_mod.C_KEY, ref, t.thigh_seat_depth_m).correct
+    np.testing.assert_array_equal(t.joint_positions, again.joint_positions)
+    assert t.steps == again.steps

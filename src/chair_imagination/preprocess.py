@@ -437,15 +437,31 @@ def _thicken(pts: np.ndarray) -> np.ndarray:
     return np.vstack([pts + np.outer(half - d, n), pts + np.outer(-half - d, n)])
 
 
+#: V-HACD 2's smallest accepted voxel count.
+_VHACD_MIN_RESOLUTION = 10_000
+
+
+def vhacd_voxels(extents_m, s: PreprocessSettings) -> int:
+    """Voxel count given to V-HACD for a mesh whose bounding box has these extents (metres):
+    ``s.vhacd_resolution``, reduced so that no voxel edge is below ``s.vhacd_min_voxel_m``."""
+    n = int(s.vhacd_resolution)
+    v = float(s.vhacd_min_voxel_m)
+    if v > 0:
+        box_m3 = float(np.prod(np.maximum(np.asarray(extents_m, float), v)))
+        n = min(n, max(_VHACD_MIN_RESOLUTION, int(round(box_m3 / v ** 3))))
+    return n
+
+
 def _vhacd(vertices, faces, s: PreprocessSettings):
     from .physics import import_pybullet
 
     pybullet = import_pybullet()
 
+    voxels = vhacd_voxels(np.ptp(np.asarray(vertices, float), axis=0), s)
     with tempfile.TemporaryDirectory(prefix="chair-vhacd-") as d:
         src, dst, log = (os.path.join(d, n) for n in ("in.obj", "out.obj", "log.txt"))
         trimesh.Trimesh(vertices, faces, process=False).export(src)
-        pybullet.vhacd(src, dst, log, resolution=int(s.vhacd_resolution), concavity=0.0025,
+        pybullet.vhacd(src, dst, log, resolution=voxels, concavity=0.0025,
                        maxNumVerticesPerCH=int(s.max_hull_vertices), minVolumePerCH=0.0001)
         return _read_obj_objects(dst)
 
@@ -616,6 +632,8 @@ def _cache_key(mesh_obb, s: PreprocessSettings, seed: int) -> str:
         "decomposition", "coacd_threshold", "coacd_preprocess_mode", "coacd_preprocess_resolution",
         "coacd_resolution", "coacd_mcts_iterations", "coacd_mcts_depth", "coacd_mcts_nodes",
         "coacd_max_hulls", "max_hull_vertices", "vhacd_resolution")}
+    if s.vhacd_min_voxel_m > 0:  # absent when off, so that earlier cache entries stay valid
+        relevant["vhacd_min_voxel_m"] = s.vhacd_min_voxel_m
     relevant["seed"] = seed if s.decomposition == "coacd" else 0
     relevant["version"] = DECOMPOSITION_VERSION
     h.update(json.dumps(relevant, sort_keys=True).encode())

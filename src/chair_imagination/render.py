@@ -626,7 +626,8 @@ def _trial_caption(im, shown: ShownTrial, rec: TrialRecording | None) -> list[st
     sc = o.trial_scores[shown.trial_index]
     here = f" (N = {o.score.N}/{o.score.n_trials} here)" if o.score else ""
     end = {"steps": f"ran all {t.steps} steps", "settled": f"settled after {t.steps} steps",
-           "fallen": f"fell to the floor (stopped after {t.steps} steps)"}.get(t.end, f"{t.end} after {t.steps} steps")
+           "fallen": f"fell to the floor (stopped after {t.steps} steps)",
+           "tumbled": f"tumbled far from sitting (stopped after {t.steps} steps)"}.get(t.end, f"{t.end} after {t.steps} steps")
     twin_of = getattr(t, "twin_of", None)
     yaw = f"yaw {math.degrees(t.yaw_rad):.0f}°"
     if twin_of is not None:

@@ -77,6 +77,11 @@ class PreprocessSettings:
     vhacd_resolution : int
         Voxel count when ``decomposition = "vhacd"`` (the reference passed 1e6; 1e5 keeps the
         seat/back concavities of furniture at a tenth of the time).
+    vhacd_min_voxel_m : float
+        Smallest V-HACD voxel edge (0: no floor).  V-HACD spreads ``vhacd_resolution`` voxels over
+        the bounding box whatever its size, so a 20 cm bottle gets 4 mm voxels and 100+ hulls
+        that are then merged down to ``max_hulls``; with a floor, small objects get fewer voxels
+        (at least 10,000), objects above about 0.1 m³ of bounding box are unaffected.
     mass_source : {"hulls", "mesh_if_watertight"}
         Where mass properties come from.  "hulls" integrates the convex hulls, as the reference
         does (meshlab on the V-HACD mesh); it works for every mesh, watertight or not.
@@ -107,6 +112,7 @@ class PreprocessSettings:
     max_hull_vertices: int = 32
     max_hulls: int = 32
     vhacd_resolution: int = 100_000
+    vhacd_min_voxel_m: float = 0.0
     decomposition_timeout_s: float = 120.0
     mass_source: Literal["hulls", "mesh_if_watertight"] = "hulls"
     simplify_above_faces: int = 100_000
@@ -294,7 +300,8 @@ class SittingSettings:
     object_lateral_friction : float
         Object friction in the trials (1.0).
     early_stop : bool
-        End a trial once the agent has settled, or has clearly fallen to the floor (fast mode).
+        End a trial once the agent has settled, has clearly fallen to the floor or has tumbled
+        far from any sitting (fast mode).
     settle_window_steps : int
         Early stop: the trial counts as settled when the agent's base, the object and the joints
         weighed by the joint score stayed below the tolerances below for this many steps.
@@ -305,6 +312,15 @@ class SittingSettings:
         less than this above the height at which the pelvis sphere rests on the floor
         (``AgentModel.pelvis_floor_height_m``: 0.17 m for the 1.69 m body), the agent touching
         the floor and no thigh touching the object.
+    tumbled_link_score : float
+        Early stop: the trial has failed once, ``tumbled_after_steps`` or more into it, the link
+        score L exceeds this (10·L_thr: pelvis, chest and thighs turned on average about 65° or
+        more from sitting; the body has tipped over or lies across the object).  Measured on 6,624
+        traced trials of 44 dev objects: after step 100, L stayed ≤ 1.2 in every trial that ended
+        a correct sitting and ≤ 3.0 in every one that came near one; stopping at L > 5 saves 44 %
+        of the simulated steps.  0 turns the test off.
+    tumbled_after_steps : int
+        The first step at which the tumbled test applies (after the drop and the landing).
     skip_low_poses : bool
         Skip stable poses whose top is below ``AffordanceSettings.H_min``: no thigh contact can
         then lie inside the sitting-height window, so N = 0 there by construction.
@@ -352,6 +368,8 @@ class SittingSettings:
     settle_base_speed_mps: float = 0.01
     settle_joint_speed_rad_s: float = 0.05
     fallen_pelvis_margin_m: float = 0.02
+    tumbled_link_score: float = 5.0
+    tumbled_after_steps: int = 100
     skip_low_poses: bool = False
     prune_poses: bool = False
     skip_unsupported_poses: bool = False
@@ -463,13 +481,15 @@ PRESETS = ("fast", "faithful", "paper", "paper-fast", "reference", "ci")
 #: Model choices that differ from the paper, each measured on synthetic training data and on
 #: the dev set (numbers in docs/design.md): a fixed-size agent (metric inputs: a person's size
 #: does not depend on the furniture), the seat-depth condition (thighs on a seat, not on a rail),
-#: drops over the seat where the OBB centre is over empty space (corner sofas), and the MuJoCo
-#: engine.  They change results, not just speed.
+#: drops over the seat where the OBB centre is over empty space (corner sofas), the candidate
+#: ranked by the height of its correct sittings only (not of where failed trials ended), and the
+#: MuJoCo engine.  They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
     "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
     "sitting": {"drop_origin": "support"},
     "affordance": {"min_seat_depth_m": 0.01},
+    "decision": {"candidate_height_mean": "correct_trials"},
 }
 
 #: Shortcuts that leave the protocol's answer unchanged (exactly, or in measured agreement).

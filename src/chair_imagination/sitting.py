@@ -68,7 +68,7 @@ class SittingTrial:
     steps : int
         Steps simulated.
     end : str
-        "steps" (ran the full length), "settled" or "fallen" (early stop).
+        "steps" (ran the full length), "settled", "fallen" or "tumbled" (early stop).
     twin_of : int or None
         Yaw index of the simulated trial whose record this is (symmetric-yaw folding), if any.
     thigh_seat_depth_m : (float, float)
@@ -140,7 +140,8 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     Early stop (``sitting.early_stop``): the trial ends once the pelvis, the object and every
     joint that the joint score weighs have been still for ``settle_window_steps``, or once the
     agent lies on the floor (the pelvis within ``fallen_pelvis_margin_m`` of resting on it,
-    touching the ground, no thigh on the object), from where no correct sitting can follow.
+    touching the ground, no thigh on the object), or once it has tumbled (link score above
+    ``tumbled_link_score`` from ``tumbled_after_steps`` on), from where no correct sitting follows.
     Unweighted joints (neck, shoulders) may swing on for long after the body is at rest and are
     not waited for.
     """
@@ -162,6 +163,9 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     check = 4
     total = int(s.steps)
     fallen_z = agent.pelvis_floor_height_m + s.fallen_pelvis_margin_m
+    a = settings.affordance
+    tumbled_L = float(s.tumbled_link_score)
+    axes_ref = agent_mod.link_reference_axes(a.link_reference) if tumbled_L > 0 else None
     while steps < total:
         # Without a recorder, step between checks in one call (the engine loops in C).
         n = 1 if recorder is not None else (min(check, total - steps) if s.early_stop else total - steps)
@@ -177,6 +181,10 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
             if c.count(agent_mod.RIGHT_THIGH) == 0 and c.count(agent_mod.LEFT_THIGH) == 0:
                 end = "fallen"
                 break
+        if tumbled_L > 0 and steps >= s.tumbled_after_steps and affordance.link_score(
+                world.scored_axes(who), axes_ref, a.link_weights, a.link_threefold) > tumbled_L:
+            end = "tumbled"
+            break
         v_agent, v_obj, w_obj, qd_max = world.settle_speeds(who, body, watched)
         quiet = (v_agent < s.settle_base_speed_mps and v_obj < s.settle_base_speed_mps
                  and w_obj < s.settle_joint_speed_rad_s and qd_max < s.settle_joint_speed_rad_s)
@@ -192,7 +200,6 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
-    a = settings.affordance
     surface, depth = _seat_depth(obj, pose, spec.pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
     seat_depth = []
     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH):

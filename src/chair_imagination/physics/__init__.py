@@ -158,6 +158,14 @@ class World(ABC):
     def link_frames(self, agent: int) -> tuple[np.ndarray, np.ndarray]:
         """Positions (18, 3) and orientations (18, 3, 3) of the agent's links (world)."""
 
+    def scored_axes(self, agent: int) -> np.ndarray:
+        """World directions (4, 3) of the link axes the link score weighs (``agent.SCORED_LINKS``:
+        pelvis y, chest y, right and left thigh x).  Engines may read them more cheaply."""
+        from ..agent import SCORED_LINKS
+
+        _, rot = self.link_frames(agent)
+        return np.stack([rot[link][:, axis] for link, axis in SCORED_LINKS])
+
     @abstractmethod
     def contacts(self, agent: int, obj: int) -> Contacts:
         """Current contact points between the agent's links and the object."""

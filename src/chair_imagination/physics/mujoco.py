@@ -514,6 +514,16 @@ class MujocoWorld(World):
             frames[gi] = (pos[chain[-1]].copy(), rot[chain[-1]].copy())
         return pos, rot
 
+    def scored_axes(self, agent: int) -> np.ndarray:
+        # Each scored link is the last link of its body's joint chain, so its frame is MuJoCo's
+        # body frame: four columns of xmat instead of the whole chain of link_frames.
+        self._kinematics()
+        a = self._layout.agents[agent]
+        bodies, axes = a["scored_bodies"]
+        if bodies is None:
+            return super().scored_axes(agent)
+        return self.data.xmat[bodies].reshape(-1, 3, 3)[np.arange(len(axes)), :, axes]
+
     def contacts(self, agent: int, obj: int) -> Contacts:
         self._ensure()
         d = self.data
@@ -920,4 +930,8 @@ class MujocoWorld(World):
         rec["hinge_qadr"] = np.array(hinge_qadr, np.int64)
         rec["hinge_vadr"] = np.array(hinge_vadr, np.int64)
         rec["groups"] = groups
+        last = {chain[-1]: bid for bid, _, chain in groups if bid >= 0}
+        scored = [last.get(link, -1) for link, _ in agent_mod.SCORED_LINKS]
+        rec["scored_bodies"] = ((np.array(scored, np.int64) if min(scored) >= 0 else None),
+                                np.array([axis for _, axis in agent_mod.SCORED_LINKS], np.int64))
         return rec

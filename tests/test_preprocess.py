@@ -1,0 +1,40 @@
+"""Preprocessing: the V-HACD voxel budget and the decomposition of a small hollow object."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from chair_imagination.preprocess import decompose, vhacd_voxels
+from chair_imagination.settings import PreprocessSettings
+
+
+@pytest.mark.parametrize("extents, floor, expected", [
+    ((0.5, 0.6, 0.9), 0.01, 100_000),     # a chair: 0.27 m³ of box holds 270,000 1-cm voxels
+    ((0.3, 0.3, 0.5), 0.01, 45_000),      # a stool: 45,000
+    ((0.1, 0.1, 0.3), 0.01, 10_000),      # a bottle: 3,000, raised to V-HACD's minimum
+    ((0.0, 0.4, 0.4), 0.01, 10_000),      # a flat sheet counts one voxel thick
+    ((0.1, 0.1, 0.3), 0.0, 100_000),      # no floor: the full budget whatever the size
+    ((0.3, 0.3, 0.5), 0.005, 100_000),    # a 5 mm floor: 360,000 > budget
+])
+def test_voxel_budget_has_a_floor_on_voxel_size(extents, floor, expected):
+    s = PreprocessSettings(vhacd_resolution=100_000, vhacd_min_voxel_m=floor)
+    assert vhacd_voxels(extents, s) == expected
+
+
+def test_small_hollow_object_is_decomposed_with_the_floor(tmp_path):
+    pytest.importorskip("pybullet")
+    cup = trimesh.creation.annulus(r_min=0.035, r_max=0.04, height=0.1, sections=24)
+    full = PreprocessSettings(cache_dir=str(tmp_path))
+    floored = PreprocessSettings(cache_dir=str(tmp_path), vhacd_min_voxel_m=0.01)
+    hulls_full, method_full, _ = decompose(cup, full)
+    hulls_floor, method_floor, hit = decompose(cup, floored)
+    assert not hit  # its own cache entry, not the full-budget one
+    assert method_full == method_floor == "vhacd"
+    for hulls in (hulls_full, hulls_floor):
+        pts = np.vstack([v for v, _ in hulls])
+        # Hollow: no hull reaches the axis of the tube, and together they span the whole tube.
+        assert len(hulls) >= 4
+        assert np.all(np.ptp(pts, axis=0) > [0.07, 0.07, 0.09])
+        for v, _ in hulls:
+            assert np.min(np.linalg.norm(v[:, :2], axis=1)) > 0.005 or np.ptp(v[:, 0]) < 0.06
+    assert decompose(cup, floored)[2]  # and it is cached
