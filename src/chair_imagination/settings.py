@@ -81,7 +81,9 @@ class PreprocessSettings:
         Smallest V-HACD voxel edge (0: no floor).  V-HACD spreads ``vhacd_resolution`` voxels over
         the bounding box whatever its size, so a 20 cm bottle gets 4 mm voxels and 100+ hulls
         that are then merged down to ``max_hulls``; with a floor, small objects get fewer voxels
-        (at least 10,000), objects above about 0.1 m³ of bounding box are unaffected.
+        (at least 10,000), objects above about 0.1 m³ of bounding box are unaffected.  ``fast``:
+        1 cm (dev set: 17 of 144 objects get other hulls, every verdict, N and S unchanged,
+        preprocessing 23 % cheaper).
     mass_source : {"hulls", "mesh_if_watertight"}
         Where mass properties come from.  "hulls" integrates the convex hulls, as the reference
         does (meshlab on the V-HACD mesh); it works for every mesh, watertight or not.
@@ -451,7 +453,8 @@ class DecisionSettings:
     ----------
     candidate_height_mean : {"all_trials", "correct_trials"}
         H̄ used to rank stable poses by N·H̄: over the 54 trials (paper; a trial without thigh
-        contacts counts 0) or over the correct sittings (reference).
+        contacts counts 0) or over the correct sittings (reference; ``faithful`` and ``fast``:
+        a failed trial's contact height says where it ended, not how well one sits there).
     quality : {"paper", "reference"}
         S_cand = N·H̄²/(J̄·L̄) over the correct sittings (paper), or Σ 1/(J·L) (reference).
     rule : {"paper", "reference"}
@@ -494,6 +497,7 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
 
 #: Shortcuts that leave the protocol's answer unchanged (exactly, or in measured agreement).
 SHORTCUTS: dict[str, dict] = {
+    "preprocess": {"vhacd_min_voxel_m": 0.01},
     "stability": {"early_stop": True, "fold_euler_symmetry": True, "solver_iterations": 20},
     "sitting": {"early_stop": True, "skip_low_poses": True, "prune_poses": True, "solver_iterations": 20,
                 "skip_unsupported_poses": True, "skip_narrow_poses": True, "futility_stop": True},
