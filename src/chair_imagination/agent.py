@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -335,8 +335,20 @@ def link_reference_axes(kind: str = "key_configuration") -> np.ndarray:
 
     ``"key_configuration"``: the scored axes of the agent in C_key facing +x (paper).
     ``"reference"``: the fixed world directions of the authors' code (pelvis up, chest 30°
-    reclined, thighs horizontal).
+    reclined, thighs horizontal).  Read-only and computed once per kind: every sitting trial
+    asks for it (forward kinematics of C_key costs about 0.5 ms).
     """
+    return _link_reference_axes(kind)
+
+
+@lru_cache(maxsize=None)
+def _link_reference_axes(kind: str) -> np.ndarray:
+    axes = _compute_link_reference_axes(kind)
+    axes.setflags(write=False)
+    return axes
+
+
+def _compute_link_reference_axes(kind: str) -> np.ndarray:
     if kind == "reference":
         up = np.array([0.0, 0.0, 1.0])
         chest = np.array([-0.5, 0.0, math.sqrt(3) / 2])

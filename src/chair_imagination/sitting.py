@@ -194,8 +194,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
             break
     q = world.joint_positions(who)
     com_end, R_end = world.object_pose(body)
-    _, rot = world.link_frames(who)
-    axes = np.stack([rot[link][:, axis] for link, axis in agent_mod.SCORED_LINKS])
+    axes = world.scored_axes(who)
     contacts = world.contacts(who, body)
     counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")

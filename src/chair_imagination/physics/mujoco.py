@@ -189,6 +189,10 @@ def _quat_products_basis() -> np.ndarray:
 
 _QUAT_BASIS = _quat_products_basis().reshape(16, 9)
 
+#: Rows and columns of xmat that hold the scored link axes (agent.SCORED_LINKS).
+_SCORED_ROWS = np.arange(len(agent_mod.SCORED_LINKS))
+_SCORED_AXES = np.array([axis for _, axis in agent_mod.SCORED_LINKS], np.int64)
+
 
 def _quats_to_mats(quat_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrices (n, 3, 3) of quaternions (n, 4), normalised first (as mju_quat2Mat).
@@ -518,11 +522,8 @@ class MujocoWorld(World):
         # Each scored link is the last link of its body's joint chain, so its frame is MuJoCo's
         # body frame: four columns of xmat instead of the whole chain of link_frames.
         self._kinematics()
-        a = self._layout.agents[agent]
-        bodies, axes = a["scored_bodies"]
-        if bodies is None:
-            return super().scored_axes(agent)
-        return self.data.xmat[bodies].reshape(-1, 3, 3)[np.arange(len(axes)), :, axes]
+        bodies = self._layout.agents[agent]["scored_bodies"]
+        return self.data.xmat[bodies].reshape(-1, 3, 3)[_SCORED_ROWS, :, _SCORED_AXES]
 
     def contacts(self, agent: int, obj: int) -> Contacts:
         self._ensure()
@@ -930,8 +931,7 @@ class MujocoWorld(World):
         rec["hinge_qadr"] = np.array(hinge_qadr, np.int64)
         rec["hinge_vadr"] = np.array(hinge_vadr, np.int64)
         rec["groups"] = groups
+        # Every scored link (pelvis, chest, thighs) is a physical link, the last of its chain.
         last = {chain[-1]: bid for bid, _, chain in groups if bid >= 0}
-        scored = [last.get(link, -1) for link, _ in agent_mod.SCORED_LINKS]
-        rec["scored_bodies"] = ((np.array(scored, np.int64) if min(scored) >= 0 else None),
-                                np.array([axis for _, axis in agent_mod.SCORED_LINKS], np.int64))
+        rec["scored_bodies"] = np.array([last[link] for link, _ in agent_mod.SCORED_LINKS], np.int64)
         return rec
