@@ -18,23 +18,10 @@ from chair_imagination import agent as agent_mod  # noqa: E402
 from chair_imagination.physics import make_world  # noqa: E402
 from chair_imagination.physics.mujoco import MujocoWorld, restitution_to_dampratio  # noqa: E402
 from chair_imagination.preprocess import PreparedObject  # noqa: E402
+from shapes import box_object  # noqa: E402
 
 DT = 1.0 / 240.0
 BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
-
-
-def box_object(extents=(0.2, 0.3, 0.4), density=600.0, com_offset=(0.0, 0.0, 0.0)) -> PreparedObject:
-    """A box in its OBB frame, as one convex hull (optionally with an off-centre COM)."""
-    ex = np.asarray(extents, float)
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * ex / 2
-    from scipy.spatial import ConvexHull
-
-    faces = ConvexHull(corners).simplices.astype(np.int64)
-    m = density * float(np.prod(ex))
-    I = m / 12.0 * np.diag([ex[1] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[1] ** 2])
-    return PreparedObject(name="box", R_obb_from_mesh=np.eye(3), t_obb_from_mesh_m=np.zeros(3), extents_m=ex,
-                          vertices_obb_m=corners, faces=faces, hulls=((corners, faces),), mass_kg=m,
-                          com_obb_m=np.asarray(com_offset, float), inertia_obb_kgm2=I)
 
 
 def block_chair(seat=0.45, back_height=0.45, density=300.0) -> PreparedObject:

@@ -1,25 +1,13 @@
-"""Pose shortcuts of the sitting stage that are decided from geometry alone (no simulation)."""
+"""Shortcuts of the sitting stage: poses skipped from geometry alone, and trials stopped early."""
 
 import numpy as np
 import pytest
-from scipy.spatial import ConvexHull
 
 from chair_imagination import sitting
 from chair_imagination.agent import build_agent
-from chair_imagination.preprocess import PreparedObject
 from chair_imagination.settings import Settings
 from chair_imagination.stability import StablePose
-
-
-def _box(extents) -> PreparedObject:
-    ex = np.asarray(extents, float)
-    v = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * ex / 2
-    f = ConvexHull(v).simplices.astype(np.int64)
-    m = 600.0 * float(np.prod(ex))
-    I = m / 12.0 * np.diag([ex[1] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[2] ** 2, ex[0] ** 2 + ex[1] ** 2])
-    return PreparedObject(name="box", R_obb_from_mesh=np.eye(3), t_obb_from_mesh_m=np.zeros(3), extents_m=ex,
-                          vertices_obb_m=v, faces=f, hulls=((v, f),), mass_kg=m, com_obb_m=np.zeros(3),
-                          inertia_obb_kgm2=I)
+from shapes import box_object
 
 
 class _NoTrials:
@@ -36,7 +24,7 @@ class _NoTrials:
 @pytest.mark.parametrize("width_m, skipped", [(0.06, True), (0.10, True), (0.40, False)])
 def test_a_pose_whose_top_cannot_hold_a_thigh_is_skipped_before_any_trial(width_m, skipped):
     # A plank standing on its long edge: its top is a strip width_m wide at 0.45 m, in the window.
-    obj = _box([width_m, 1.2, 0.45])
+    obj = box_object([width_m, 1.2, 0.45])
     pose = StablePose(np.eye(3), np.array([0.0, 0.0, 0.225]), (0, 0))
     s = Settings.preset("fast")
     agent = build_agent(obj.extents_m, s.agent)
@@ -62,7 +50,7 @@ def test_a_trial_that_tumbles_off_a_post_stops_early_and_fails():
     from chair_imagination.physics import make_world
 
     # The body dropped onto the 12 cm top of a 0.9 m post turns over and falls off it.
-    obj = _box([0.12, 0.12, 0.9])
+    obj = box_object([0.12, 0.12, 0.9])
     pose = StablePose(np.eye(3), np.array([0.0, 0.0, 0.45]), (0, 0))
     s = Settings.preset("fast")
     a = s.affordance
