@@ -226,20 +226,40 @@ def calibrate(
         + f"wrote {out}\n")
 
 
+class SoupLevel(str, Enum):
+    none = "none"
+    mild = "mild"
+    heavy = "heavy"
+
+
 @app.command()
 def synth(
     out: Path = typer.Argument(..., help="Output folder (meshes/ and labels.csv)."),
     n: int = typer.Option(200, "--n", min=1, help="Number of objects."),
     seed: int = typer.Option(0, "--seed", help="Dataset seed."),
     chair_fraction: float = typer.Option(0.35, "--chair-fraction", min=0.0, max=1.0),
+    soup: SoupLevel = typer.Option(
+        SoupLevel.none, "--soup",
+        help="Write objects as exporters' triangle soup: none (clean primitives, the default), mild "
+             "(6k-15k faces, tens to hundreds of open pieces) or heavy (40k-85k faces, hundreds to "
+             "thousands of pieces: open shells, duplicated shells, gaps, piping, buttons). Label, size and "
+             "seat stay; labels.csv gets a 'soup' column."),
+    soup_fraction: Optional[float] = typer.Option(
+        None, "--soup-fraction", min=0.0, max=1.0,
+        help="With --soup mild|heavy: the fraction of objects written as soup, per label (default 1: all)."),
 ):
     """Write a labelled synthetic furniture set (randomly oriented, mixed formats)."""
+    if soup_fraction is not None and soup is SoupLevel.none:
+        raise _fail("--soup-fraction needs --soup mild or --soup heavy")
     _reserve_stdout()
     from .synthetic import generate_dataset
 
-    rows = generate_dataset(out, n, seed, chair_fraction=chair_fraction)
+    rows = generate_dataset(out, n, seed, chair_fraction=chair_fraction, soup=soup.value,
+                            soup_fraction=1.0 if soup_fraction is None else soup_fraction)
     chairs = sum(r["label"] == "chair" for r in rows)
-    sys.stdout.write(f"wrote {len(rows)} objects ({chairs} chairs) to {out}/labels.csv\n")
+    n_soup = sum(r.get("soup", "none") != "none" for r in rows)
+    extra = f", {n_soup} as {soup.value} soup" if soup is not SoupLevel.none else ""
+    sys.stdout.write(f"wrote {len(rows)} objects ({chairs} chairs{extra}) to {out}/labels.csv\n")
 
 
 def main() -> None:  # pragma: no cover - console entry point alternative
