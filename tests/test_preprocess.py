@@ -38,3 +38,49 @@ def test_small_hollow_object_is_decomposed_with_the_floor(tmp_path):
         for v, _ in hulls:
             assert np.min(np.linalg.norm(v[:, :2], axis=1)) > 0.005 or np.ptp(v[:, 0]) < 0.06
     assert decompose(cup, floored)[2]  # and it is cached
+
+
+def _turned(mesh, k):
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.random(random_state=k).as_matrix()
+    return trimesh.Trimesh(mesh.vertices @ R.T, mesh.faces, process=False)
+
+
+def test_canonical_frame_gives_a_turned_mesh_the_same_coordinates():
+    from chair_imagination.preprocess import obb_transform
+    from chair_imagination.synthetic import make_object
+
+    mesh, _ = make_object("armchair", np.random.default_rng(3))
+    got = []
+    for k in range(4):
+        m = _turned(mesh, k)
+        T, extents = obb_transform(m, canonical=True)
+        got.append((np.round(m.vertices @ T[:3, :3].T + T[:3, 3], 6), extents))
+        assert np.linalg.det(T[:3, :3]) == pytest.approx(1.0)
+        assert np.all(np.diff(extents) >= 0)
+    for v, e in got[1:]:
+        assert np.array_equal(v, got[0][0])
+        assert np.allclose(e, got[0][1], atol=1e-9)
+
+
+def test_min_volume_box_of_an_l_shaped_sofa_is_its_own_box():
+    """trimesh's search merges hull normals within 0.1 rad, and missed this box in most turns."""
+    from chair_imagination.preprocess import min_volume_box
+
+    sofa = trimesh.util.concatenate([trimesh.creation.box(bounds=[[0, 0, 0], [2.0, 0.9, 0.9]]),
+                                     trimesh.creation.box(bounds=[[0, 0.9, 0], [0.9, 2.0, 0.9]])])
+    for k in range(5):
+        T, extents = min_volume_box(_turned(sofa, k).vertices)
+        assert np.prod(extents) == pytest.approx(2.0 * 2.0 * 0.9, rel=1e-6)
+
+
+def test_a_soup_of_many_parts_goes_to_the_decomposer_without_splitting_it():
+    from chair_imagination.preprocess import _MAX_PART_HULLS, _split_convex_parts
+
+    cubes = [trimesh.creation.box(extents=[0.01, 0.01, 0.01]) for _ in range(4 * _MAX_PART_HULLS + 1)]
+    for i, c in enumerate(cubes):
+        c.apply_translation([0.02 * i, 0.0, 0.0])
+    soup = trimesh.util.concatenate(cubes)
+    kept, rest = _split_convex_parts(soup)
+    assert kept == [] and rest is soup

@@ -128,3 +128,38 @@ def test_recorded_drop_equals_the_step_by_step_drop(engine, early_stop):
         assert (got.stable, got.steps) == want[:2]
         assert np.array_equal(got.com_position_m, want[2])
     w.close()
+
+
+def test_resting_orientations_of_a_box_are_its_six_faces_largest_first():
+    from shapes import box_object
+
+    obj = box_object(extents=(0.2, 0.3, 0.4))
+    rest = st.resting_orientations(obj, 8)
+    assert len(rest) == 6
+    heights = sorted(round(z, 6) for _, z in rest)
+    assert heights == [0.1, 0.1, 0.15, 0.15, 0.2, 0.2]  # the COM above each face: half an extent
+    R0, z0 = rest[0]
+    assert z0 == pytest.approx(0.1)  # the most likely: on a 0.3 × 0.4 face, x vertical
+    assert abs(R0[2, 0]) == pytest.approx(1.0)
+    assert st.resting_orientations(obj, 0) == []
+
+
+def test_an_object_set_down_at_rest_stays_in_its_pose():
+    pytest.importorskip("mujoco")
+    from shapes import box_object
+
+    from chair_imagination.physics import make_world
+
+    s = StabilitySettings(early_stop=True, solver_iterations=20)
+    obj = box_object(extents=(0.2, 0.3, 0.4))
+    w = make_world("mujoco")
+    w.reset(time_step_s=s.time_step_s, gravity_mps2=s.gravity_mps2, solver_iterations=s.solver_iterations)
+    w.add_ground()
+    body = w.add_object(obj, com_position_m=[0, 0, 1.0], R_world_obb=np.eye(3), restitution=s.restitution,
+                        lateral_friction=s.lateral_friction)
+    for R, z in st.resting_orientations(obj, 6):
+        d = st.settle_from_rest(w, body, R, z, s, (-1, 0))
+        assert d.stable and d.grid_index == (-1, 0)
+        assert d.R_world_obb[2] @ R[2] > 0.999  # the same up axis: it did not tip
+        assert d.com_position_m[2] == pytest.approx(z, abs=0.005)
+    w.close()

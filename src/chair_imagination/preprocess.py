@@ -29,6 +29,7 @@ reference does the same: meshlab on the V-HACD mesh), which is defined for every
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -142,24 +143,32 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
             f"{name}: implausibly large ({largest:.4g} m across); if the file is not in metres, "
             f"pass {hint}")
 
-    work = mesh
-    simplified = False
-    if n_faces_in > s.simplify_above_faces:
-        work = simplify(mesh, s.simplify_target_faces)
-        simplified = True
-
-    T_obb_from_mesh, extents = obb_transform(work)
+    # The frame first, on the whole mesh: then everything after it (simplification included)
+    # sees the same numbers whatever the orientation of the input.
+    T_obb_from_mesh, extents = obb_transform(mesh, canonical=s.canonical_frame)
     R = T_obb_from_mesh[:3, :3]
     t = T_obb_from_mesh[:3, 3]
-    v_obb = work.vertices @ R.T + t
-    faces = np.asarray(work.faces, dtype=np.int64)
-    obb_mesh = trimesh.Trimesh(v_obb, faces, process=False)
+    v_obb = mesh.vertices @ R.T + t
+    if s.canonical_frame:
+        # A turned input gives the same coordinates up to rounding noise; at 1 µm they are equal.
+        v_obb = np.round(v_obb, 6) + 0.0
+    obb_mesh = trimesh.Trimesh(v_obb, np.asarray(mesh.faces, dtype=np.int64), process=False)
+    simplified = False
+    if n_faces_in > s.simplify_above_faces:
+        obb_mesh = simplify(obb_mesh, s.simplify_target_faces)
+        simplified = True
+    v_obb = np.asarray(obb_mesh.vertices, dtype=np.float64)
+    faces = np.asarray(obb_mesh.faces, dtype=np.int64)
 
     t0 = time.perf_counter()
     all_hulls, method, cache_hit = decompose(obb_mesh, s, seed=seed, name=name)
     if not all_hulls:
         raise InputError(f"{name}: convex decomposition produced no hulls")
     hulls, merged = collision_hulls(all_hulls, s)
+    fid = None
+    if s.refine_hulls:
+        hulls, fid, refine_hit = refined_hulls(obb_mesh, hulls, s, seed=seed)
+        cache_hit = cache_hit and refine_hit
     decomposition_s = time.perf_counter() - t0
 
     watertight = bool(obb_mesh.is_watertight)
@@ -186,6 +195,8 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
         "decomposition_cached": cache_hit,
         "mass_from": mass_from,
     }
+    if fid is not None:
+        info["hull_fidelity"] = fid
     return PreparedObject(
         name=name, R_obb_from_mesh=R, t_obb_from_mesh_m=t, extents_m=np.asarray(extents, float),
         vertices_obb_m=v_obb, faces=faces, hulls=tuple(hulls), mass_kg=float(mass),
@@ -193,8 +204,11 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     )
 
 
-def obb_transform(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+def obb_transform(mesh: trimesh.Trimesh, *, canonical: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Minimum-volume OBB of a mesh (paper Fig. 3b).
+
+    With ``canonical``, the box's axes, whose order among equal extents and whose signs
+    trimesh leaves to the input's orientation, are fixed by the shape (:func:`canonical_axes`).
 
     Returns
     -------
@@ -203,7 +217,10 @@ def obb_transform(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     extents_m : (3,) float
         Box extents in the OBB frame, sorted increasing (x ≤ y ≤ z).
     """
-    T, extents = trimesh.bounds.oriented_bounds(mesh, ordered=True)
+    if canonical:
+        T, extents = min_volume_box(np.asarray(mesh.vertices, np.float64))
+    else:
+        T, extents = trimesh.bounds.oriented_bounds(mesh, ordered=True)
     T = np.asarray(T, dtype=np.float64)
     extents = np.asarray(extents, dtype=np.float64)
     # ordered=True promises increasing extents; enforce it (and det +1) so that the stable-pose
@@ -219,7 +236,116 @@ def obb_transform(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
         extents = extents[order]
     if np.linalg.det(T[:3, :3]) < 0:
         T[0, :] *= -1
+    if canonical:
+        v = np.asarray(mesh.vertices) @ T[:3, :3].T + T[:3, 3]
+        P = canonical_axes(v, np.asarray(mesh.faces), extents)
+        T4 = np.eye(4)
+        T4[:3, :3] = P
+        T = T4 @ T
+        extents = np.abs(P) @ extents
     return T, extents
+
+
+#: Hull facets tried by :func:`min_volume_box` at most (the largest).
+_MAX_BOX_CANDIDATES = 96
+
+
+def min_volume_box(points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest box with a face on a face of the points' convex hull (paper Fig. 3b).
+
+    trimesh's ``oriented_bounds`` searches the same boxes but merges hull normals within 0.1
+    rad of each other in spherical coordinates, whose buckets turn with the input: on an
+    L-shaped sofa it returned boxes of 4.8 and 6.3 m³ for two turns of one mesh (the box is
+    3.5 m³).  Here every distinct face normal is tried, each with its minimum-area rectangle.
+
+    Returns ``T_box_from_points`` (4, 4), box centred at the origin, and the extents (3,).
+    """
+    from scipy.spatial import ConvexHull
+
+    pts = np.asarray(points_m, np.float64)
+    try:
+        hull = ConvexHull(pts, qhull_options="Qt")
+    except Exception:  # noqa: BLE001 - flat or degenerate points: trimesh handles them
+        return trimesh.bounds.oriented_bounds(pts, ordered=True)
+    hp = pts[hull.vertices]
+    normals = hull.equations[:, :3]
+    normals = normals * np.where(normals[:, [2]] < 0, -1.0, 1.0)  # n and -n: one candidate
+    tri = pts[hull.simplices]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    # Faces of one hull facet (qhull triangulates it) share a normal: sum their areas.
+    keys, first, inverse = np.unique(np.round(normals, 9), axis=0, return_index=True, return_inverse=True)
+    facet_area = np.bincount(inverse.ravel(), weights=area, minlength=len(keys))
+    # Smooth hulls have thousands of facets: the largest ones hold the box (an order that does
+    # not depend on the input's orientation).
+    pick = np.argsort(-facet_area, kind="stable")[:_MAX_BOX_CANDIDATES]
+    best = (np.inf, None)
+    for n in normals[first[pick]]:
+        n = n / np.linalg.norm(n)
+        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        u = np.cross(n, a)
+        u /= np.linalg.norm(u)
+        v = np.cross(n, u)
+        q = hp @ np.column_stack([u, v])
+        h = hp @ n
+        try:
+            ring = q[ConvexHull(q, qhull_options="Qt").vertices]
+        except Exception:  # noqa: BLE001 - degenerate projection
+            continue
+        edge = np.roll(ring, -1, axis=0) - ring
+        norm = np.linalg.norm(edge, axis=1)
+        edge = edge[norm > 1e-12] / norm[norm > 1e-12, None]
+        perp = edge[:, ::-1] * [-1.0, 1.0]
+        x, y = edge @ ring.T, perp @ ring.T
+        ex = x.max(axis=1) - x.min(axis=1)
+        ey = y.max(axis=1) - y.min(axis=1)
+        k = int(np.argmin(ex * ey))
+        vol = float(ex[k] * ey[k] * np.ptp(h))
+        if vol < best[0] * (1.0 - 1e-9):
+            e2 = edge[k, 0] * u + edge[k, 1] * v
+            p2 = perp[k, 0] * u + perp[k, 1] * v
+            best = (vol, np.vstack([e2, p2, n]))
+    axes = best[1]
+    if axes is None:
+        return trimesh.bounds.oriented_bounds(pts, ordered=True)
+    local = pts @ axes.T
+    centre = 0.5 * (local.min(axis=0) + local.max(axis=0))
+    T = np.eye(4)
+    T[:3, :3] = axes
+    T[:3, 3] = -centre
+    if np.linalg.det(axes) < 0:
+        T[0, :] *= -1
+    return T, np.ptp(local, axis=0)
+
+
+def canonical_axes(vertices_box_m: np.ndarray, faces: np.ndarray, extents_m: np.ndarray,
+                   tie_rel: float = 1e-6) -> np.ndarray:
+    """A signed permutation (3, 3), det +1, that fixes a box frame by the shape inside it.
+
+    The axes stay sorted by extent; axes whose extents tie (within ``tie_rel``) are sorted by
+    the surface's second moment along them.  Each axis points to the side where the surface's
+    third moment (area-weighted, about the box centre) is positive, so that the frame follows
+    the shape, not the input's orientation; to keep det +1, the axis whose moment is nearest 0
+    (for a mirror-symmetric object, its symmetry axis: either sign gives the same shape) is
+    flipped back when needed.
+    """
+    tri = np.asarray(vertices_box_m, float)[np.asarray(faces)]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    w = area / max(float(area.sum()), 1e-300)
+    c = tri.mean(axis=1)
+    m2 = w @ (c * c)
+    e = np.asarray(extents_m, float)
+    scale = max(float(e.max()), 1e-12)
+    # Ties broken by m2 only where extents are equal within noise; otherwise the extent rules.
+    key_e = np.where(np.abs(e[:, None] - e[None, :]) <= tie_rel * scale, 0.0, np.sign(e[:, None] - e[None, :]))
+    key = key_e + 1e-3 * np.sign(m2[:, None] - m2[None, :]) * (key_e == 0)
+    order = sorted(range(3), key=lambda i: sum(key[i, j] > 0 for j in range(3)))
+    P = np.eye(3)[order]
+    cp = c @ P.T
+    m3 = w @ cp ** 3 / (np.maximum(e[order], 1e-12) ** 3)
+    signs = np.where(m3 < 0, -1.0, 1.0)
+    if np.prod(signs) * np.linalg.det(P) < 0:
+        signs[int(np.argmin(np.abs(m3)))] *= -1
+    return signs[:, None] * P
 
 
 def simplify(mesh: trimesh.Trimesh, target_faces: int, min_part_faces: int = 200) -> trimesh.Trimesh:
@@ -314,6 +440,44 @@ def _decompose_uncached(mesh_obb, s: PreprocessSettings, *, seed: int, name: str
     return kept + hulls, method
 
 
+def fidelity_settings(s: PreprocessSettings):
+    """The refinement's numbers from the preprocessing settings."""
+    from .fidelity import FidelitySettings
+
+    return FidelitySettings(tol_m=s.refine_tol_m, open_m=s.refine_open_m, min_area_m2=s.refine_min_area_m2,
+                            max_hulls=max(int(s.max_hulls), 1) if s.max_hulls > 0 else 10 ** 6)
+
+
+def refined_hulls(mesh_obb, hulls, s: PreprocessSettings, *, seed: int = 0):
+    """Collision hulls refined until they keep the mesh's surface (``s.refine_hulls``), cached.
+
+    Returns the hulls, the fidelity report (filled areas before and after, m², and the number
+    of hulls split) and whether it came from the cache.
+    """
+    from .fidelity import REFINE_VERSION, refine_hulls
+
+    f = fidelity_settings(s)
+    key = hashlib.sha256((_cache_key(mesh_obb, s, seed) + json.dumps(
+        {"refine": dataclasses.asdict(f), "version": REFINE_VERSION, "n": len(hulls),
+         "hulls": hashlib.sha256(b"".join(np.ascontiguousarray(v, "<f8").tobytes() for v, _ in hulls)).hexdigest()},
+        sort_keys=True)).encode()).hexdigest()[:32]
+    path = cache_dir(s) / f"{key}-refined.npz"
+    if s.cache and path.exists():
+        try:
+            out, meta = _read_hulls(path)
+            return out, json.loads(meta), True
+        except Exception:  # a damaged cache entry is recomputed, never trusted
+            pass
+    r = refine_hulls(hulls, mesh_obb.vertices, mesh_obb.faces, f, seed=seed)
+    out = [h for h in (_hull(p) for p in r.hulls) if h is not None] or list(hulls)
+    report = {"n_split": r.n_split,
+              "filled_before_m2": round(float(sum(r.filled_before.values())), 4),
+              "filled_after_m2": round(float(sum(r.filled_after.values())), 4)}
+    if s.cache:
+        _write_hulls(path, out, json.dumps(report))
+    return out, report, False
+
+
 def merge_hulls(hulls, max_hulls: int):
     """Greedily merge hulls until at most ``max_hulls`` remain.
 
@@ -370,9 +534,10 @@ def _split_convex_parts(mesh_obb: trimesh.Trimesh, tol_abs_m: float = 0.01, tol_
     ``max(tol_abs_m, tol_rel · part size)`` from the part's surface.  Returns the kept hulls and
     the remaining mesh (or None when nothing remains).
     """
-    parts = mesh_obb.split(only_watertight=False)
-    if len(parts) > 4 * _MAX_PART_HULLS:
+    # Count first: building a submesh per part costs ~2 ms each (31 s for a 15,900-part soup).
+    if _n_components(mesh_obb) > 4 * _MAX_PART_HULLS:
         return [], mesh_obb
+    parts = mesh_obb.split(only_watertight=False)
     kept, rest = [], []
     for part in parts:
         hull = _hull(part.vertices)

@@ -84,6 +84,29 @@ class PreprocessSettings:
         (at least 10,000), objects above about 0.1 m³ of bounding box are unaffected.  ``fast``:
         1 cm (dev set: 17 of 144 objects get other hulls, every verdict, N and S unchanged,
         preprocessing 23 % cheaper).
+    canonical_frame : bool
+        Fix the OBB frame by the shape: trimesh returns the box's axes with signs (and, among
+        equal extents, an order) that depend on how the input happens to be turned, and the drop
+        grid, the sitting yaws and the decomposition's voxels all follow that frame.  With this
+        on, each axis points to the side of the surface's positive third moment and ties are
+        ordered by the second moment (``preprocess.canonical_axes``), and the OBB-frame
+        coordinates are rounded to 1 µm: a turned copy of a mesh gives the same numbers.  Off in
+        the paper; on in ``faithful`` and ``fast``.
+    refine_hulls : bool
+        Split the collision hulls that fill concavities a body could enter, and merge back only
+        what does not fill (``chair_imagination.fidelity``): seen from each of the six OBB
+        directions, no hull may stand more than ``refine_tol_m`` above the mesh's top surface
+        over a region at least ``refine_open_m`` wide and ``refine_min_area_m2`` in area.
+        V-HACD stops splitting once the volume it fills is a small share of the whole, which
+        the well of an armchair's seat or a sofa's seat is; on triangle soup it can return one
+        hull for a sofa.  The mass properties still come from the decomposition.  Off in the
+        paper; on in ``faithful`` and ``fast``.
+    refine_tol_m : float
+        Height a hull may stand above the mesh (2 cm).
+    refine_open_m : float
+        Filled regions narrower than this are ignored (10 cm: a thigh does not enter them).
+    refine_min_area_m2 : float
+        Filled area (per direction, and per hull) below which nothing is refined.
     mass_source : {"hulls", "mesh_if_watertight"}
         Where mass properties come from.  "hulls" integrates the convex hulls, as the reference
         does (meshlab on the V-HACD mesh); it works for every mesh, watertight or not.
@@ -116,6 +139,11 @@ class PreprocessSettings:
     vhacd_resolution: int = 100_000
     vhacd_min_voxel_m: float = 0.0
     decomposition_timeout_s: float = 120.0
+    canonical_frame: bool = False
+    refine_hulls: bool = False
+    refine_tol_m: float = 0.02
+    refine_open_m: float = 0.10
+    refine_min_area_m2: float = 0.01
     mass_source: Literal["hulls", "mesh_if_watertight"] = "hulls"
     simplify_above_faces: int = 100_000
     simplify_target_faces: int = 20_000
@@ -188,6 +216,13 @@ class StabilitySettings:
     early_stop : bool
         Stop a drop once the stability test holds over a running window of ``window_steps``
         (a shortcut of the fast mode; the faithful mode always runs ``max_steps``).
+    rest_poses : int
+        Also set the object down at rest (1 mm above the floor) in its ``rest_poses`` most likely
+        quasi-static resting orientations (the faces of its convex hull over which the centre of
+        mass lies) and let it settle, after the grid's drops.  The drops start ½ diagonal + 5 cm
+        up, and the impact can topple a light, tall object out of a pose it keeps when set down
+        (a sled-base chair on thin runners: all 400 drops end on its back); the same settle test
+        decides.  0: only the grid (the paper); ``faithful`` and ``fast``: 8.
     fold_euler_symmetry : bool
         Skip the grid orientations (α, β) with α ≥ π whose twin (α − π, π − β) equals them up
         to a yaw of π, and so drops to the same pose up to yaw (fast mode).
@@ -213,6 +248,7 @@ class StabilitySettings:
     gravity_noise_mps2: float = 0.0
     solver_iterations: int = 50
     early_stop: bool = False
+    rest_poses: int = 0
     fold_euler_symmetry: bool = False
 
 
@@ -489,6 +525,8 @@ PRESETS = ("fast", "faithful", "paper", "paper-fast", "reference", "ci")
 #: MuJoCo engine.  They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
+    "preprocess": {"canonical_frame": True, "refine_hulls": True},
+    "stability": {"rest_poses": 8},
     "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
     "sitting": {"drop_origin": "support"},
     "affordance": {"min_seat_depth_m": 0.01},

@@ -203,6 +203,11 @@ def drop(world, body: int, obj, roll: float, pitch: float, s: StabilitySettings,
     """Drop the object ``body`` (already in ``world``) from orientation R(roll, pitch, 0)."""
     R0 = R_from_euler(roll, pitch, 0.0)
     world.set_object_pose(body, com_position_m=release_position(obj, R0, s.drop_clearance_m), R_world_obb=R0)
+    return _run_drop(world, body, s, grid_index, rng)
+
+
+def _run_drop(world, body: int, s: StabilitySettings, grid_index, rng) -> DropResult:
+    """Simulate the object from where it was placed until the settle test decides."""
     if s.gravity_noise_mps2 > 0:
         return _drop_stepwise(world, body, s, grid_index, rng)
     w = int(s.window_steps)
@@ -315,4 +320,44 @@ def imagine_stable_poses(world, obj, s: StabilitySettings, *, seed: int = 0):
     drops = []
     for i, j, roll, pitch in orientation_grid(s.grid_step_rad, fold_euler_symmetry=s.fold_euler_symmetry):
         drops.append(drop(world, body, obj, roll, pitch, s, (i, j), rng))
+    for k, (R, z) in enumerate(resting_orientations(obj, s.rest_poses)):
+        drops.append(settle_from_rest(world, body, R, z, s, (-1, k), rng))
     return deduplicate(drops, s), drops
+
+
+def resting_orientations(obj, n: int) -> list[tuple[np.ndarray, float]]:
+    """The ``n`` most likely quasi-static resting orientations of an object, largest first.
+
+    An object rests quasi-statically on a face of its convex hull over which its centre of mass
+    lies (trimesh ``poses.compute_stable_poses`` on the hull of the collision hulls, with the
+    COM; likelihood: the solid angle of the face's basin).  Returns (R_world_obb, COM height m).
+    """
+    if n <= 0:
+        return []
+    import trimesh
+
+    hull = trimesh.convex.convex_hull(obj.hull_points_obb())
+    transforms, probs = trimesh.poses.compute_stable_poses(hull, center_mass=obj.com_obb_m, sigma=0.0,
+                                                           n_samples=1, threshold=0.0)
+    out = []
+    for T in list(transforms)[:n]:
+        T = np.asarray(T, float)
+        out.append((T[:3, :3], float((T[:3, :3] @ obj.com_obb_m + T[:3, 3])[2])))
+    return out
+
+
+def settle_from_rest(world, body: int, R_world_obb: np.ndarray, com_height_m: float, s: StabilitySettings,
+                     grid_index=(-1, 0), rng: np.random.Generator | None = None) -> DropResult:
+    """Place the object at rest on the floor (1 mm above it) in an orientation and let it settle.
+
+    The drops of the grid start ½ diagonal + 5 cm up: the impact can topple a light, tall object
+    (a sled-base chair on thin runners, a chair on casters) out of a pose it would keep if set
+    down, so that no drop ends in it.  The same settle test decides.
+    """
+    com = np.array([0.0, 0.0, com_height_m + _REST_CLEARANCE_M])
+    world.set_object_pose(body, com_position_m=com, R_world_obb=R_world_obb)
+    return _run_drop(world, body, s, grid_index, rng)
+
+
+#: Gap between the floor and an object set down at rest (no initial contact impulse).
+_REST_CLEARANCE_M = 0.001
