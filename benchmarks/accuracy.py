@@ -1,10 +1,15 @@
-"""Accuracy benchmark: a fixed synthetic set and the dev set, evaluated with one configuration.
+"""Accuracy benchmark: fixed synthetic sets, the dev set and the messy set, one configuration.
 
     python benchmarks/accuracy.py [--preset fast] [--settings FILE.toml] [--engine pybullet]
-                                  [--workers 2] [--synthetic-n 240] [--skip-dev] [--skip-synthetic]
+                                  [--workers 2] [--synthetic-n 240]
+                                  [--sets synthetic,soup,dev,messy-tune] [--tag T]
 
-The synthetic set is generated with a fixed seed (2026: 240 objects, 35 % chairs, every style
-and class), so runs on different days compare.  Each evaluation goes to
+Sets: ``synthetic`` (generated with a fixed seed, 2026: 240 objects, 35 % chairs, every style
+and class), ``soup`` (the same generator writing every object as triangle soup, ``--soup
+heavy``, 80 objects), ``dev`` (``shared/data/dev``), ``messy-tune`` and ``messy-test`` (the two
+halves of the messy set, ``benchmarks/messy``; build it first with
+``benchmarks/messy/build.py``).  The test half is for reporting: nothing is tuned on it.
+Runs on different days compare.  Each evaluation goes to
 ``benchmarks/runs/<date>-<name>/`` (resumable: rerun the same command to continue after an
 interruption) and its metrics are appended to ``benchmarks/results/accuracy-<date>.md``.
 """
@@ -12,6 +17,7 @@ interruption) and its metrics are appended to ``benchmarks/results/accuracy-<dat
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime as dt
 import json
 import sys
@@ -19,6 +25,26 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SYNTH_SEED = 2026
+
+
+#: Objects of the soup set (heavy soup is slow to decompose: a smaller set).
+SOUP_N = 80
+
+
+def split_view(messy: Path, split: str) -> Path:
+    """A folder holding the rows of one half of the messy set (labels.csv; meshes linked)."""
+    view = messy.parent / f"{messy.name}-{split}"
+    view.mkdir(parents=True, exist_ok=True)
+    link = view / "meshes"
+    if not link.exists():
+        link.symlink_to((messy / "meshes").resolve(), target_is_directory=True)
+    with (messy / "labels.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    with (view / "labels.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        w.writerows(r for r in rows if r.get("split") == split)
+    return view
 
 
 def main() -> None:
@@ -34,8 +60,11 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--synthetic-n", type=int, default=240)
     ap.add_argument("--dev", type=Path, default=HERE.parent.parent / "shared" / "data" / "dev")
-    ap.add_argument("--skip-dev", action="store_true")
-    ap.add_argument("--skip-synthetic", action="store_true")
+    ap.add_argument("--messy", type=Path, default=HERE / "data" / "messy")
+    ap.add_argument("--sets", default="synthetic,dev",
+                    help="comma-separated: synthetic, soup, dev, messy-tune, messy-test")
+    ap.add_argument("--skip-dev", action="store_true", help="(same as leaving dev out of --sets)")
+    ap.add_argument("--skip-synthetic", action="store_true", help="(same as leaving synthetic out of --sets)")
     ap.add_argument("--tag", default="", help="suffix of the run folders")
     args = ap.parse_args()
 
@@ -44,17 +73,33 @@ def main() -> None:
         s = s.replace(engine=args.engine)
     day = dt.date.today().isoformat()
     name = f"{s.preset_name}-{s.engine}" + (f"-{args.tag}" if args.tag else "")
+    wanted = [x.strip() for x in args.sets.split(",") if x.strip()]
+    wanted = [x for x in wanted if not (x == "dev" and args.skip_dev) and not (x == "synthetic" and args.skip_synthetic)]
     sets = []
-    if not args.skip_synthetic:
-        synth = HERE / "data" / f"synthetic-{SYNTH_SEED}-{args.synthetic_n}"
-        if not (synth / "labels.csv").exists():
-            generate_dataset(synth, args.synthetic_n, SYNTH_SEED)
-        sets.append(("synthetic", synth))
-    if not args.skip_dev:
-        if (args.dev / "labels.csv").exists():
-            sets.append(("dev", args.dev))
+    for name in wanted:
+        if name == "synthetic":
+            synth = HERE / "data" / f"synthetic-{SYNTH_SEED}-{args.synthetic_n}"
+            if not (synth / "labels.csv").exists():
+                generate_dataset(synth, args.synthetic_n, SYNTH_SEED)
+            sets.append(("synthetic", synth))
+        elif name == "soup":
+            soup = HERE / "data" / f"soup-{SYNTH_SEED}-{SOUP_N}"
+            if not (soup / "labels.csv").exists():
+                generate_dataset(soup, SOUP_N, SYNTH_SEED, soup="heavy")
+            sets.append(("soup", soup))
+        elif name == "dev":
+            if (args.dev / "labels.csv").exists():
+                sets.append(("dev", args.dev))
+            else:
+                print(f"dev set not found at {args.dev}: skipped", file=sys.stderr)
+        elif name in ("messy-tune", "messy-test"):
+            if (args.messy / "labels.csv").exists():
+                sets.append((name, split_view(args.messy, name.split("-")[1])))
+            else:
+                print(f"messy set not found at {args.messy} (build it with benchmarks/messy/build.py): "
+                      f"{name} skipped", file=sys.stderr)
         else:
-            print(f"dev set not found at {args.dev}: skipped", file=sys.stderr)
+            sys.exit(f"unknown set {name!r}")
     out_md = HERE / "results" / f"accuracy-{day}.md"
     out_md.parent.mkdir(parents=True, exist_ok=True)
     if not out_md.exists():
