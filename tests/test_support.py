@@ -68,3 +68,41 @@ def test_seat_depth_bridges_the_gaps_between_slats():
     ts = top_surface(slats, cell_m=0.01)
     middle = lookup(ts, seat_depth_map(ts, 0.1, 1.3), np.array([[0.0, 0.0]]))[0]
     assert middle >= 0.15  # the slatted seat counts as one seat, not as rails
+
+
+def _chair_tris():
+    """A block chair: seat 0.5 × 0.5 m at 0.45 m, centred on the origin; back 0.1 m thick on
+    the -x side, up to 0.9 m.  A body facing +x sits with the back behind it."""
+    return np.concatenate([_box_tris([0.5, 0.5, 0.45], [0.0, 0.0, 0.225]),
+                           _box_tris([0.1, 0.5, 0.45], [-0.2, 0.0, 0.675])])
+
+
+def _origins(tris, facings, default=(0.0, 0.0)):
+    from chair_imagination.support import backrest_origins
+
+    return backrest_origins(top_surface(tris), 0.1, 1.3, np.asarray(facings, float), np.asarray(default),
+                            min_depth_m=0.06, rise_m=0.25, gap_m=(0.10, 0.25), ahead_m=0.10)
+
+
+def test_backrest_origin_is_in_front_of_the_back_for_a_body_facing_away_from_it():
+    facing_front, facing_back, facing_side = _origins(_chair_tris(), [[1, 0], [-1, 0], [0, 1]])
+    assert facing_back is None and facing_side is None  # no back behind a body facing so
+    # The back's front face is at x = -0.15: the point is 10-25 cm in front of it, on the seat.
+    assert -0.15 + 0.10 - 0.02 <= facing_front[0] <= -0.15 + 0.25 + 0.02
+    assert abs(facing_front[1]) <= 0.2
+    # Of the points that qualify, the one nearest the default origin, here the OBB centre
+    # itself: an ordinary chair keeps the paper's trials.
+    assert abs(facing_front[0]) <= 0.02 and abs(facing_front[1]) <= 0.02
+
+
+def test_backrest_origins_of_a_long_sofa_stay_near_the_default_along_its_length():
+    sofa = np.concatenate([_box_tris([0.6, 2.0, 0.45], [0.0, 0.0, 0.225]),
+                           _box_tris([0.15, 2.0, 0.45], [-0.225, 0.0, 0.675])])
+    o, = _origins(sofa, [[1, 0]], default=(0.3, 0.7))
+    assert abs(o[1] - 0.7) <= 0.03  # where along the seat the default was
+    assert -0.15 + 0.10 - 0.02 <= o[0] <= -0.15 + 0.25 + 0.02
+
+
+def test_no_seat_no_backrest_origin():
+    table = _box_tris([0.8, 0.8, 0.05], [0.0, 0.0, 1.7])  # a shelf board above the window
+    assert _origins(table, [[1, 0], [0, 1]]) == [None, None]

@@ -318,13 +318,26 @@ class SittingSettings:
         L_sit as a fraction of the smallest OBB extent (0.1).
     drop_height_m : float
         The agent's base is released this far above the object's top (15 cm, not scaled).
-    drop_origin : {"obb_centre", "support"}
+    drop_origin : {"obb_centre", "support", "backrest"}
         Where the three drop positions start (at yaw 0, before turning with the object).
         "obb_centre" (paper): the OBB centre.  "support": the OBB centre when it is over an
         upward-facing surface in the sitting-height window (every ordinary chair: the paper's
         trials), else the nearest point at mid-depth of such a surface (80 % of its deepest
         point's distance from the edge), so that objects whose centre is over empty space
-        (corner sofas, L-shaped benches) are sat on at all (``faithful`` and ``fast``).
+        (corner sofas, L-shaped benches) are sat on at all.  "backrest": per yaw, the point of
+        the seat nearest the "support" origin where a body facing that way has a backrest
+        behind it (the top surface rises ``backrest_rise_m`` between ``backrest_gap_m`` behind
+        it) and seat ``backrest_seat_ahead_m`` in front of it, as a person picks where to sit;
+        the "support" origin for the yaws where no such point exists (a long sofa, a corner
+        sofa, an armchair whose OBB centre is off the seat).
+    backrest_rise_m : float
+        "backrest" origins: how far above the seat the surface behind must rise (25 cm: a
+        backrest, not an armrest, which rises 15-25 cm).
+    backrest_gap_m : (float, float)
+        "backrest" origins: the rise lies this far behind the drop point, not closer (the
+        pelvis needs the room) and not farther (10 to 25 cm).
+    backrest_seat_ahead_m : float
+        "backrest" origins: the seat goes on at least this far in front of the drop point.
     steps : int
         Steps per trial (reference 500; the paper gives none).
     time_step_s : float
@@ -394,7 +407,10 @@ class SittingSettings:
     position_count: int = 3
     sit_offset_fraction: float = 0.1
     drop_height_m: float = 0.15
-    drop_origin: Literal["obb_centre", "support"] = "obb_centre"
+    drop_origin: Literal["obb_centre", "support", "backrest"] = "obb_centre"
+    backrest_rise_m: float = 0.25
+    backrest_gap_m: tuple[float, ...] = (0.10, 0.25)
+    backrest_seat_ahead_m: float = 0.10
     steps: int = 500
     time_step_s: float = 1.0 / 240.0
     gravity_mps2: float = 10.0
@@ -449,6 +465,12 @@ class AffordanceSettings:
         the object's supporting top surface (the region of its top in the sitting-height window
         with a slope within 60°): on a seat, not on a rim or a rail (a table on its side, the
         edge of an open box, a frame without a seat panel).  0 (the paper): not checked.
+    contact_margin_m : float
+        Contact points count up to this distance from the object (they act only when touching).
+        pybullet's contact manifold, which the paper's P_thr = 5 was set with, keeps points a
+        few millimetres apart; MuJoCo reports only touching points, so a thigh resting on a
+        sloped or domed cushion shows one point where pybullet shows two to four.  MuJoCo only
+        (pybullet keeps its own manifold).  0 (the paper): the engine's touching contacts.
     contact_rule : {"paper", "reference"}
         "paper": (P_H + P_C)·P_LT·P_RT > 0 and P_H + P_C + P_LT + P_RT ≥ P_thr (back support
         required).  "reference": both thighs touch and P ≥ P_thr with the upper arms counted in P
@@ -478,6 +500,7 @@ class AffordanceSettings:
     H_max_m: float = 1.3
     P_thr: int = 5
     contact_rule: Literal["paper", "reference"] = "paper"
+    contact_margin_m: float = 0.0
     min_seat_depth_m: float = 0.0
 
 

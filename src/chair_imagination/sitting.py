@@ -240,11 +240,16 @@ def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float
 _WORKER: dict = {}
 
 
-def _worker_init(obj, poses, agent, settings: Settings) -> None:
+def trial_world(settings: Settings):
+    """A world for sitting trials (the engine, with the contact margin the scores count)."""
     from .physics import make_world
 
+    return make_world(settings.engine, contact_margin_m=settings.affordance.contact_margin_m)
+
+
+def _worker_init(obj, poses, agent, settings: Settings) -> None:
     _WORKER.clear()
-    _WORKER.update(world=make_world(settings.engine), obj=obj, poses=poses, agent=agent, settings=settings)
+    _WORKER.update(world=trial_world(settings), obj=obj, poses=poses, agent=agent, settings=settings)
 
 
 def _worker_run(spec: TrialSpec) -> SittingTrial:
@@ -368,6 +373,19 @@ def _run_specs(specs: list[TrialSpec], reps: list[int], s: SittingSettings, runn
     return out
 
 
+def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> list[tuple]:
+    """Per yaw, the drop origin (pose frame, yaw 0) on the seat with a backrest behind the body
+    (``support.backrest_origins``); ``default`` where there is none."""
+    gammas = 2.0 * np.pi * np.arange(s.yaw_count) / s.yaw_count
+    # The object turns by γ; in the pose frame the body, facing world +x, faces Rz(-γ)·x.
+    facings = np.column_stack([np.cos(gammas), -np.sin(gammas)])
+    found = support.backrest_origins(
+        surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, facings, np.asarray(default),
+        min_depth_m=agent.thigh_radius_m, rise_m=s.backrest_rise_m, gap_m=tuple(s.backrest_gap_m),
+        ahead_m=s.backrest_seat_ahead_m)
+    return [default if o is None else (round(float(o[0]), 9), round(float(o[1]), 9)) for o in found]
+
+
 def _near_sitting(sc: affordance.TrialScore, a) -> bool:
     """A loose version of the correct-sitting test: the agent came to rest sitting-like on it."""
     head, chest, rt, lt = sc.contacts[:4]
@@ -412,7 +430,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             continue
         # The support test and the drop origin read the same raster: build it once per pose.
         surface = (support.pose_surface(obj, poses[k])
-                   if s.skip_unsupported_poses or s.drop_origin == "support" else None)
+                   if s.skip_unsupported_poses or s.drop_origin != "obb_centre" else None)
         if s.skip_unsupported_poses and not surface.supporting(
                 a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
@@ -424,16 +442,19 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
                 continue
         reps = _yaw_representatives(obj, poses[k], s)
         origin = (0.0, 0.0)
-        if s.drop_origin == "support":
+        if s.drop_origin != "obb_centre":
             o = support.support_origin(surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
             origin = (round(float(o[0]), 9), round(float(o[1]), 9))
+        origins = [origin] * s.yaw_count
+        if s.drop_origin == "backrest":
+            origins = _backrest_origins(surface, origin, agent, s, a)
         trials, scores = [], []
         status = "evaluated"
         # Chunks of one trial per yaw, cycling the drop position with the yaw (chunk c runs yaw
         # y at position (y + c) mod P), so each chunk samples every yaw and every position; the
         # futility stop decides between whole chunks: the same decision for any worker count.
         for j in range(s.position_count):
-            chunk = [TrialSpec(k, y, (y + j) % s.position_count, origin) for y in range(s.yaw_count)]
+            chunk = [TrialSpec(k, y, (y + j) % s.position_count, origins[y]) for y in range(s.yaw_count)]
             got = _run_specs(chunk, reps, s, runner)
             trials += got
             scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TopSurface", "top_surface", "support_origin", "pose_triangles", "pose_surface",
+__all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
            "to_pose_frame", "seat_depth_map", "lookup"]
 
 
@@ -125,6 +125,103 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction
     d2 = np.where(good, X * X + Y * Y, np.inf)
     i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
     return np.array([X[i, j], Y[i, j]])
+
+
+#: How far to either side a "backrest" origin looks for room (half a wide seat).
+_HALF_SEAT_M = 0.3
+
+
+def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.ndarray, default_xy,
+                     *, min_depth_m: float, rise_m: float, gap_m: tuple, ahead_m: float) -> list:
+    """Per facing direction, where on the seat a body facing that way has a backrest behind it.
+
+    A person about to sit picks a spot on the seat with the back behind them.  For a body facing
+    ``f`` (unit, x-y, pose frame), a seat cell ``p`` qualifies when its surface supports (height
+    in [lo, hi], slope within 60°, at least ``min_depth_m`` from the seat's edge), the surface
+    behind it rises by ``rise_m`` or more somewhere between ``gap_m[0]`` and ``gap_m[1]`` behind
+    it (and not closer: the pelvis needs the room), and the seat goes on ``ahead_m`` in front of
+    it (the thighs rest on it).  Of the cells that qualify, those with the most room to either
+    side (the seat's width across ``f``, at least 80 % of the best: between the arms, not beside
+    one), and of those the one nearest ``default_xy``.
+
+    Parameters
+    ----------
+    facings : (k, 2) float
+        Unit facing directions of the body in the pose frame.
+    default_xy : (2,) float
+        The origin used otherwise (the nearest qualifying cell keeps ordinary chairs' trials
+        close to it).
+
+    Returns
+    -------
+    list of k (2,) float arrays, or None where no cell qualifies.
+    """
+    h = np.where(np.isfinite(surface.height_m), surface.height_m, -np.inf)
+    seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m) >= min_depth_m)
+    out = []
+    if not seat.any():
+        return [None] * len(facings)
+    X, Y = surface.centres()
+    c = surface.cell_m
+    nx, ny = h.shape
+    ii, jj = np.nonzero(seat)
+    d2_default = (X[ii, jj] - default_xy[0]) ** 2 + (Y[ii, jj] - default_xy[1]) ** 2
+    base_h = h[ii, jj]
+
+    def look(f, dist):
+        """Heights at the seat cells shifted by ``dist`` along ``f`` (-inf off the map)."""
+        di = np.rint(f[0] * dist / c).astype(int)
+        dj = np.rint(f[1] * dist / c).astype(int)
+        a, b = ii + di, jj + dj
+        ok = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
+        v = np.full(len(ii), -np.inf)
+        v[ok] = h[a[ok], b[ok]]
+        return v, ok
+
+    behind_steps = np.arange(c, gap_m[1] + 1e-9, c)
+    side_steps = np.arange(c, _HALF_SEAT_M + 1e-9, c)
+    ahead_steps = np.arange(c, ahead_m + 1e-9, c)
+    for f in np.asarray(facings, float):
+        near = np.zeros(len(ii), bool)   # a rise closer than gap_m[0]: no room for the pelvis
+        back = np.zeros(len(ii), bool)
+        for dist in behind_steps:
+            v, _ = look(-f, dist)
+            rises = v >= base_h + rise_m
+            if dist < gap_m[0]:
+                near |= rises
+            else:
+                back |= rises
+        front = np.ones(len(ii), bool)
+        for dist in ahead_steps:
+            v, ok = look(f, dist)
+            a = ii + np.rint(f[0] * dist / c).astype(int)
+            b = jj + np.rint(f[1] * dist / c).astype(int)
+            on_seat = np.zeros(len(ii), bool)
+            on_seat[ok] = seat[a[ok], b[ok]] | (np.abs(v[ok] - base_h[ok]) < 0.03)
+            front &= on_seat
+        good = back & ~near & front
+        if not good.any():
+            out.append(None)
+            continue
+        # Room to either side: seat cells across f, up to half a seat's width.
+        side = np.array([-f[1], f[0]])
+        room = np.full(len(ii), np.inf)
+        for sgn in (-1.0, 1.0):
+            free = np.ones(len(ii), bool)
+            reach = np.zeros(len(ii))
+            for dist in side_steps:
+                a = ii + np.rint(sgn * side[0] * dist / c).astype(int)
+                b = jj + np.rint(sgn * side[1] * dist / c).astype(int)
+                ok = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
+                on = np.zeros(len(ii), bool)
+                on[ok] = seat[a[ok], b[ok]]
+                free &= on
+                reach = np.where(free, dist, reach)
+            room = np.minimum(room, reach)
+        good &= room >= 0.8 * float(room[good].max())
+        k = int(np.argmin(np.where(good, d2_default, np.inf)))
+        out.append(np.array([X[ii[k], jj[k]], Y[ii[k], jj[k]]]))
+    return out
 
 
 def pose_triangles(obj, R0: np.ndarray, com_height_m: float) -> np.ndarray:
