@@ -413,3 +413,21 @@ def test_scored_axes_are_the_link_frames_axes(upper_arms):
             np.testing.assert_allclose(fast, generic, atol=1e-12)
             np.testing.assert_allclose(np.linalg.norm(fast, axis=1), 1.0, atol=1e-9)
         assert b != a
+
+
+def test_contact_margin_counts_near_points_without_changing_the_motion(agent):
+    """With a margin, contacts a few millimetres apart are reported but do not act: about the
+    same motion (the convex collider rounds differently with a margin: the knees end 1.4°
+    apart after 200 steps here), at least as many points, none farther than the margin."""
+    obj = block_chair()
+    plain = _sitting_trial(new_world(), agent, obj, 0.0)
+    near = _sitting_trial(MujocoWorld(contact_margin_m=0.005), agent, obj, 0.0)
+    np.testing.assert_allclose(near[0], plain[0], atol=0.05)  # joint angles (rad)
+    np.testing.assert_allclose(near[2], plain[2], atol=0.01)  # link positions (m)
+    assert len(near[-2]) >= len(plain[-2])
+    assert len(near[-2]) > 0
+    w = MujocoWorld(contact_margin_m=0.005)
+    _sitting_trial(w, agent, obj, 0.0)
+    d = w.data
+    dist = d.contact.dist[:d.ncon]
+    assert np.any((dist > 0) & (dist <= 0.005))  # a point near, not touching, is there

@@ -22,6 +22,8 @@ Files written by :func:`render_imagination`:
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import warnings
 from dataclasses import dataclass
@@ -33,7 +35,7 @@ from scipy.spatial.transform import Rotation
 
 from . import agent as agent_mod
 from .physics import import_pybullet, make_world
-from .sitting import TrialSpec, run_trial, trial_placement, yaw_of
+from .sitting import TrialSpec, run_trial, trial_placement, trial_world, yaw_of
 
 __all__ = ["render_imagination", "ShownTrial", "TrialRecording", "Frame", "choose_trial", "record_trial",
            "RenderOptions"]
@@ -185,8 +187,8 @@ def record_trial(im, pose_index: int, trial_index: int, every_steps: int = 8) ->
     twin_of = getattr(stored, "twin_of", None)
     if twin_of is not None:
         # Symmetric-yaw folding: this record was simulated at its representative's yaw.
-        spec = TrialSpec(spec.pose_index, int(twin_of), spec.position_index)
-    world = make_world(im.settings.engine)
+        spec = dataclasses.replace(spec, yaw_index=int(twin_of))  # keeps the drop origin
+    world = trial_world(im.settings)
     try:
         trial = run_trial(world, im.obj, im.poses[pose_index], im.agent, spec, im.settings,
                           recorder=recorder)

@@ -185,8 +185,13 @@ class World(ABC):
         self.close()
 
 
-def make_world(engine: str = "pybullet") -> World:
-    """A new world of the named engine ("pybullet" or "mujoco")."""
+def make_world(engine: str = "pybullet", *, contact_margin_m: float = 0.0) -> World:
+    """A new world of the named engine ("pybullet" or "mujoco").
+
+    ``contact_margin_m``: MuJoCo reports agent contacts up to this distance (acting only when
+    touching); pybullet's contact manifold already keeps points a little apart, so it is not
+    used there.
+    """
     if engine == "pybullet":
         from .bullet import BulletWorld
 
@@ -194,5 +199,5 @@ def make_world(engine: str = "pybullet") -> World:
     if engine == "mujoco":
         from .mujoco import MujocoWorld  # optional extra
 
-        return MujocoWorld()
+        return MujocoWorld(contact_margin_m=contact_margin_m)
     raise ValueError(f"unknown physics engine {engine!r} (choose from {', '.join(ENGINES)})")

@@ -296,9 +296,12 @@ class MujocoWorld(World):
     engine = "mujoco"
 
     def __init__(self, *, joint_friction: bool = False, thigh_segments: int = 2,
-                 elliptic_cone: bool = True) -> None:
+                 elliptic_cone: bool = True, contact_margin_m: float = 0.0) -> None:
         self.joint_friction = bool(joint_friction)
         self.elliptic_cone = bool(elliptic_cone)
+        #: Agent contacts are reported up to this distance (they act only when touching: MuJoCo's
+        #: margin with an equal gap), as pybullet's manifold reports points a little apart.
+        self.contact_margin_m = float(contact_margin_m)
         n = max(1, int(thigh_segments))
         #: Collision capsules per link (agent link index -> count); the union is the link's capsule.
         self.capsule_segments = {agent_mod.RIGHT_THIGH: n, agent_mod.LEFT_THIGH: n}
@@ -541,7 +544,12 @@ class MujocoWorld(World):
         g1, g2 = geom[:, 0], geom[:, 1]
         hit1 = (owner[g1] == agent) & (owner[g2] == obj)
         hit2 = (owner[g2] == agent) & (owner[g1] == obj)
-        sel = np.nonzero(hit1 | hit2)[0]
+        hit = hit1 | hit2
+        if self.contact_margin_m > 0:
+            # Within the margin only: multi-point convex collision adds the corners of a face
+            # contact at their own distances, which can exceed it.
+            hit &= con.dist[:ncon] <= self.contact_margin_m
+        sel = np.nonzero(hit)[0]
         if sel.size == 0:
             return Contacts({})
         posc = con.pos[:ncon][sel]
@@ -892,6 +900,8 @@ class MujocoWorld(World):
                     g.contype, g.conaffinity = _AGENT_BITS
                     g.condim = 3
                     g.priority = 0
+                    if self.contact_margin_m > 0:
+                        g.margin = g.gap = self.contact_margin_m
                     g.friction = [float(s.lateral_friction), 0.005, 0.0001]
                     g.solref = [CONTACT_TIMECONST_S, restitution_to_dampratio(s.restitution)]
                     g.mass = 0.0
