@@ -142,3 +142,27 @@ def _order_free(metrics: dict) -> dict:
     if m.get("pose"):
         m["pose"]["wrong_pose"] = sorted(m["pose"]["wrong_pose"])
     return m
+
+
+def test_a_turned_object_gets_the_same_verdict_and_functional_pose(tmp_path, monkeypatch):
+    """The canonical frame (preprocess.canonical_frame, on in the presets): the same object in
+    three orientations gives the same N, S and stable poses, and the same functional pose once
+    the turn is undone."""
+    from scipy.spatial.transform import Rotation
+
+    from chair_imagination import Settings, imagine
+
+    monkeypatch.setenv("CHAIR_IMAGINATION_CACHE", str(tmp_path / "cache"))
+    mesh = l_post()
+    s = Settings.preset("ci")
+    assert s.preprocess.canonical_frame
+    got = []
+    for k in range(3):
+        R = Rotation.random(random_state=k).as_matrix()
+        v = imagine(trimesh.Trimesh(mesh.vertices @ R.T, mesh.faces, process=False), s)
+        ups = [R.T @ np.asarray(p.up_in_mesh_frame) for p in v.stable_poses]
+        got.append((v.is_chair, v.correct_sittings, v.sitting_quality, [p.correct_sittings for p in v.stable_poses],
+                    np.round(ups, 6)))
+    for g in got[1:]:
+        assert g[:4] == got[0][:4]
+        np.testing.assert_allclose(g[4], got[0][4], atol=1e-6)

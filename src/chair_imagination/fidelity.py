@@ -33,7 +33,7 @@ Frames and units: the frame the vertices are given in (the OBB frame in the pipe
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import trimesh
@@ -41,7 +41,7 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 __all__ = ["AXIS_DIRECTIONS", "TopMaps", "top_maps", "hull_excess", "filled_share", "refine_hulls",
-           "Refinement", "FidelitySettings"]
+           "Refinement", "FidelitySettings", "footprint_m2", "report", "measure", "filled_share_along"]
 
 #: Bump when the refinement changes in a way that changes its output (cache entries).
 REFINE_VERSION = 1
@@ -402,6 +402,51 @@ def _union_fill(per_hull: list[dict], maps: TopMaps, s: FidelitySettings) -> dic
         for k, (mask, i0, j0) in ex.items():
             full[k][i0:i0 + mask.shape[0], j0:j0 + mask.shape[1]] |= mask
     return _open({k: (m, 0, 0) for k, m in full.items() if m.any()}, _open_cells(s, maps))
+
+
+def filled_share_along(hulls, vertices, faces, up, *, tol_m: float = 0.05, cell_m: float = 0.02,
+                       seed: int = 0) -> float:
+    """Share of the mesh's footprint seen from ``up`` (any direction, the frame of the vertices)
+    where some hull stands more than ``tol_m`` above the mesh: the probe of a known upright
+    direction (a labelled set's ground truth), 30 × 30 cells for a 60 cm chair."""
+    z = np.asarray(up, float) / np.linalg.norm(up)
+    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(a, z)
+    x /= np.linalg.norm(x)
+    R = np.vstack([x, np.cross(z, x), z])  # rows: the upright frame's axes
+    v = np.asarray(vertices, float) @ R.T
+    maps = top_maps(_surface_samples(v, faces, 9.0 / cell_m ** 2, seed, 400_000), cell_m)
+    return filled_share([(np.asarray(h, float) @ R.T, f) for h, f in hulls], maps, tol_m)[(2, 1)]
+
+
+def footprint_m2(maps: TopMaps) -> dict:
+    """Area (m²) of the mesh's footprint seen from each direction (cells with surface)."""
+    return {k: float((t > maps.floors[k] + 1e-9).sum()) * maps.cell_m ** 2 for k, t in maps.tops.items()}
+
+
+def report(r: Refinement) -> dict:
+    """The fidelity figures of a refinement, as plain numbers for the verdict.
+
+    ``filled_share``: the largest, over the six directions, share of the footprint where some
+    hull stands more than ``tol_m`` above the mesh over a region at least ``open_m`` wide;
+    ``filled_m2``: that area summed over the directions; ``_before``: the same for the hulls as
+    the decomposition gave them; ``n_split``: hulls split.
+    """
+    foot = footprint_m2(r.maps)
+
+    def share(filled):
+        return max([v / foot[k] for k, v in filled.items() if foot.get(k, 0) > 0] or [0.0])
+
+    return {"filled_share": round(share(r.filled_after), 4), "filled_m2": round(sum(r.filled_after.values()), 4),
+            "filled_share_before": round(share(r.filled_before), 4),
+            "filled_m2_before": round(sum(r.filled_before.values()), 4), "n_split": int(r.n_split)}
+
+
+def measure(hulls, vertices, faces, s: FidelitySettings | None = None, *, seed: int = 0) -> dict:
+    """:func:`report` of hulls left as they are (no refinement)."""
+    s = s or FidelitySettings()
+    r = refine_hulls(hulls, vertices, faces, replace(s, max_splits=0, max_hulls=10 ** 6), seed=seed)
+    return report(r)
 
 
 def refine_hulls(hulls, vertices, faces, s: FidelitySettings | None = None, *, seed: int = 0,

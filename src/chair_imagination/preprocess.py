@@ -165,10 +165,8 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     if not all_hulls:
         raise InputError(f"{name}: convex decomposition produced no hulls")
     hulls, merged = collision_hulls(all_hulls, s)
-    fid = None
-    if s.refine_hulls:
-        hulls, fid, refine_hit = refined_hulls(obb_mesh, hulls, s, seed=seed)
-        cache_hit = cache_hit and refine_hit
+    hulls, fid, refine_hit = refined_hulls(obb_mesh, hulls, s, seed=seed, refine=s.refine_hulls)
+    cache_hit = cache_hit and refine_hit
     decomposition_s = time.perf_counter() - t0
 
     watertight = bool(obb_mesh.is_watertight)
@@ -195,8 +193,7 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
         "decomposition_cached": cache_hit,
         "mass_from": mass_from,
     }
-    if fid is not None:
-        info["hull_fidelity"] = fid
+    info["hull_fidelity"] = fid
     return PreparedObject(
         name=name, R_obb_from_mesh=R, t_obb_from_mesh_m=t, extents_m=np.asarray(extents, float),
         vertices_obb_m=v_obb, faces=faces, hulls=tuple(hulls), mass_kg=float(mass),
@@ -448,33 +445,36 @@ def fidelity_settings(s: PreprocessSettings):
                             max_hulls=max(int(s.max_hulls), 1) if s.max_hulls > 0 else 10 ** 6)
 
 
-def refined_hulls(mesh_obb, hulls, s: PreprocessSettings, *, seed: int = 0):
-    """Collision hulls refined until they keep the mesh's surface (``s.refine_hulls``), cached.
+def refined_hulls(mesh_obb, hulls, s: PreprocessSettings, *, seed: int = 0, refine: bool = True):
+    """Collision hulls refined until they keep the mesh's surface (``refine``) and their fidelity
+    report (``fidelity.report``), cached; without ``refine`` the hulls as given, measured.
 
-    Returns the hulls, the fidelity report (filled areas before and after, m², and the number
-    of hulls split) and whether it came from the cache.
+    Returns the hulls, the report and whether it came from the cache.
     """
-    from .fidelity import REFINE_VERSION, refine_hulls
+    from . import fidelity
 
     f = fidelity_settings(s)
     key = hashlib.sha256((_cache_key(mesh_obb, s, seed) + json.dumps(
-        {"refine": dataclasses.asdict(f), "version": REFINE_VERSION, "n": len(hulls),
+        {"refine": dataclasses.asdict(f) if refine else False, "version": fidelity.REFINE_VERSION,
+         "n": len(hulls),
          "hulls": hashlib.sha256(b"".join(np.ascontiguousarray(v, "<f8").tobytes() for v, _ in hulls)).hexdigest()},
         sort_keys=True)).encode()).hexdigest()[:32]
-    path = cache_dir(s) / f"{key}-refined.npz"
+    path = cache_dir(s) / f"{key}-{'refined' if refine else 'measured'}.npz"
     if s.cache and path.exists():
         try:
             out, meta = _read_hulls(path)
-            return out, json.loads(meta), True
+            return (out if refine else list(hulls)), json.loads(meta), True
         except Exception:  # a damaged cache entry is recomputed, never trusted
             pass
-    r = refine_hulls(hulls, mesh_obb.vertices, mesh_obb.faces, f, seed=seed)
-    out = [h for h in (_hull(p) for p in r.hulls) if h is not None] or list(hulls)
-    report = {"n_split": r.n_split,
-              "filled_before_m2": round(float(sum(r.filled_before.values())), 4),
-              "filled_after_m2": round(float(sum(r.filled_after.values())), 4)}
+    if refine:
+        r = fidelity.refine_hulls(hulls, mesh_obb.vertices, mesh_obb.faces, f, seed=seed)
+        out = [h for h in (_hull(p) for p in r.hulls) if h is not None] or list(hulls)
+        report = fidelity.report(r)
+    else:
+        out = list(hulls)
+        report = fidelity.measure(hulls, mesh_obb.vertices, mesh_obb.faces, f, seed=seed)
     if s.cache:
-        _write_hulls(path, out, json.dumps(report))
+        _write_hulls(path, out if refine else [], json.dumps(report))
     return out, report, False
 
 

@@ -194,6 +194,7 @@ def _object_details(r: dict, renders: list[str], render_error: str | None) -> di
         "renders": renders, "candidate": r.get("candidate_pose_index"), "best_trial": r.get("best_trial"),
         "up": fp.get("up_in_mesh_frame"), "up_true": r.get("up_true"), "stable_poses": poses,
         "warnings": r.get("warnings") or [],
+        "hull_fidelity": (r.get("object") or {}).get("hull_fidelity"),
     }
 
 
@@ -245,8 +246,14 @@ def _category_table(metrics: dict) -> str:
 
 _COLUMNS = (  # (header, sort type or "" for not sortable)
     ("render", ""), ("file", "str"), ("label", "str"), ("category", "str"), ("verdict", "str"),
-    ("result", "rank"), ("S", "num"), ("N", "num"), ("poses", "num"), ("time s", "num"),
+    ("result", "rank"), ("S", "num"), ("N", "num"), ("poses", "num"), ("hull fill", "num"), ("time s", "num"),
 )
+
+
+def _hull_fill(r: dict):
+    """The share of the footprint the collision hulls fill (``object.hull_fidelity``), or None."""
+    f = (r.get("object") or {}).get("hull_fidelity") or {}
+    return f.get("filled_share")
 
 
 def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
@@ -268,6 +275,7 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
         N_txt, N_v = _num(r.get("correct_sittings") if not r.get("error") else None, "{}")
         P_txt, P_v = _num(len(r["stable_poses"]) if isinstance(r.get("stable_poses"), list) else None, "{}")
         T_txt, T_v = _num((r.get("timings_s") or {}).get("total"), "{:.1f}")
+        F_txt, F_v = _num(_hull_fill(r), "{:.0%}")
         file = str(r.get("file", ""))
         cells = [
             ("", thumb),
@@ -277,7 +285,7 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
             (str(r.get("category", "")), esc(str(r.get("category", "")))),
             (_verdict_of(r), esc(_verdict_of(r))),
             (str(_STATUS_RANK[status]), f"<span class='badge {status}'>{status}</span>"),
-            (S_v, S_txt), (N_v, N_txt), (P_v, P_txt), (T_v, T_txt),
+            (S_v, S_txt), (N_v, N_txt), (P_v, P_txt), (F_v, F_txt), (T_v, T_txt),
         ]
         tds = "".join(f"<td data-v='{esc(v)}'>{c}</td>" for v, c in cells)
         out.append(f"<tr class='st-{status}' data-i='{i}' tabindex='0'>{tds}</tr>")
@@ -388,6 +396,11 @@ _JS = r"""
     }
     if (o.up) row('up (mesh frame)', o.up.map(function (v) { return fmt(v); }).join(', '));
     if (o.up_true) row('up (truth)', o.up_true.map(function (v) { return fmt(v); }).join(', '));
+    if (o.hull_fidelity) {
+      var hf = o.hull_fidelity;
+      row('hull fill', fmt(100 * hf.filled_share) + ' % of the footprint (' + fmt(hf.filled_m2) + ' m²; ' +
+          fmt(100 * hf.filled_share_before) + ' % before refinement, ' + hf.n_split + ' hulls split)');
+    }
     row('time', fmt(o.time_s) + ' s');
     row('path', o.path || o.file);
     panel.appendChild(dl);
