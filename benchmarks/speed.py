@@ -31,17 +31,21 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 
 
-def pick_objects(dataset: Path, n: int, seed: int) -> Path:
-    """A stratified subset (all chairs up to n/3, the rest non-chairs) as a temporary labels.csv."""
+def pick_objects(dataset: Path, n: int, seed: int, first: bool = False) -> Path:
+    """A stratified subset (all chairs up to n/3, the rest non-chairs), or the first ``n`` rows
+    (``first``), as a temporary labels.csv."""
     rows = list(csv.DictReader((dataset / "labels.csv").open()))
-    rng = random.Random(seed)
-    chairs = [r for r in rows if r["label"] == "chair"]
-    others = [r for r in rows if r["label"] != "chair"]
-    rng.shuffle(chairs)
-    rng.shuffle(others)
-    k = min(len(chairs), max(1, n // 3))
-    chosen = chairs[:k] + others[: n - k]
-    rng.shuffle(chosen)
+    if first:
+        chosen = rows[:n]
+    else:
+        rng = random.Random(seed)
+        chairs = [r for r in rows if r["label"] == "chair"]
+        others = [r for r in rows if r["label"] != "chair"]
+        rng.shuffle(chairs)
+        rng.shuffle(others)
+        k = min(len(chairs), max(1, n // 3))
+        chosen = chairs[:k] + others[: n - k]
+        rng.shuffle(chosen)
     tmp = Path(tempfile.mkdtemp(prefix="speed-set-"))
     with (tmp / "labels.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
@@ -117,6 +121,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", type=Path, default=HERE.parent.parent / "shared" / "data" / "dev")
     ap.add_argument("--n", type=int, default=24)
+    ap.add_argument("--first", action="store_true", help="the first N rows of labels.csv, not a stratified sample")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--modes", default="paper,fast", help="presets or settings .toml files; the first is the baseline")
@@ -125,7 +130,7 @@ def main() -> None:
     args = ap.parse_args()
     if not (args.dataset / "labels.csv").exists():
         sys.exit(f"no labels.csv in {args.dataset}")
-    subset = pick_objects(args.dataset, args.n, args.seed)
+    subset = pick_objects(args.dataset, args.n, args.seed, first=args.first)
     n = sum(1 for _ in csv.DictReader((subset / "labels.csv").open()))
     work = Path(tempfile.mkdtemp(prefix="speed-runs-"))
     runs = []
