@@ -76,30 +76,30 @@ def main() -> None:
     wanted = [x.strip() for x in args.sets.split(",") if x.strip()]
     wanted = [x for x in wanted if not (x == "dev" and args.skip_dev) and not (x == "synthetic" and args.skip_synthetic)]
     sets = []
-    for name in wanted:
-        if name == "synthetic":
+    for set_name in wanted:
+        if set_name == "synthetic":
             synth = HERE / "data" / f"synthetic-{SYNTH_SEED}-{args.synthetic_n}"
             if not (synth / "labels.csv").exists():
                 generate_dataset(synth, args.synthetic_n, SYNTH_SEED)
             sets.append(("synthetic", synth))
-        elif name == "soup":
+        elif set_name == "soup":
             soup = HERE / "data" / f"soup-{SYNTH_SEED}-{SOUP_N}"
             if not (soup / "labels.csv").exists():
                 generate_dataset(soup, SOUP_N, SYNTH_SEED, soup="heavy")
             sets.append(("soup", soup))
-        elif name == "dev":
+        elif set_name == "dev":
             if (args.dev / "labels.csv").exists():
                 sets.append(("dev", args.dev))
             else:
                 print(f"dev set not found at {args.dev}: skipped", file=sys.stderr)
-        elif name in ("messy-tune", "messy-test"):
+        elif set_name in ("messy-tune", "messy-test"):
             if (args.messy / "labels.csv").exists():
-                sets.append((name, split_view(args.messy, name.split("-")[1])))
+                sets.append((set_name, split_view(args.messy, set_name.split("-")[1])))
             else:
                 print(f"messy set not found at {args.messy} (build it with benchmarks/messy/build.py): "
-                      f"{name} skipped", file=sys.stderr)
+                      f"{set_name} skipped", file=sys.stderr)
         else:
-            sys.exit(f"unknown set {name!r}")
+            sys.exit(f"unknown set {set_name!r}")
     out_md = HERE / "results" / f"accuracy-{day}.md"
     out_md.parent.mkdir(parents=True, exist_ok=True)
     if not out_md.exists():
