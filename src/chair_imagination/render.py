@@ -22,11 +22,9 @@ Files written by :func:`render_imagination`:
 
 from __future__ import annotations
 
-import dataclasses
-
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -187,7 +185,7 @@ def record_trial(im, pose_index: int, trial_index: int, every_steps: int = 8) ->
     twin_of = getattr(stored, "twin_of", None)
     if twin_of is not None:
         # Symmetric-yaw folding: this record was simulated at its representative's yaw.
-        spec = dataclasses.replace(spec, yaw_index=int(twin_of))  # keeps the drop origin
+        spec = replace(spec, yaw_index=int(twin_of))  # keeps the drop origin
     world = trial_world(im.settings)
     try:
         trial = run_trial(world, im.obj, im.poses[pose_index], im.agent, spec, im.settings,

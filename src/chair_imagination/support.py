@@ -168,15 +168,14 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     d2_default = (X[ii, jj] - default_xy[0]) ** 2 + (Y[ii, jj] - default_xy[1]) ** 2
     base_h = h[ii, jj]
 
-    def look(f, dist):
-        """Heights at the seat cells shifted by ``dist`` along ``f`` (-inf off the map)."""
-        di = np.rint(f[0] * dist / c).astype(int)
-        dj = np.rint(f[1] * dist / c).astype(int)
-        a, b = ii + di, jj + dj
+    def look(grid, f, dist, fill):
+        """``grid`` at the seat cells shifted by ``dist`` along ``f`` (``fill`` off the map)."""
+        a = ii + np.rint(f[0] * dist / c).astype(int)
+        b = jj + np.rint(f[1] * dist / c).astype(int)
         ok = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
-        v = np.full(len(ii), -np.inf)
-        v[ok] = h[a[ok], b[ok]]
-        return v, ok
+        v = np.full(len(ii), fill, dtype=grid.dtype)
+        v[ok] = grid[a[ok], b[ok]]
+        return v
 
     behind_steps = np.arange(c, gap_m[1] + 1e-9, c)
     side_steps = np.arange(c, _HALF_SEAT_M + 1e-9, c)
@@ -185,20 +184,15 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
         near = np.zeros(len(ii), bool)   # a rise closer than gap_m[0]: no room for the pelvis
         back = np.zeros(len(ii), bool)
         for dist in behind_steps:
-            v, _ = look(-f, dist)
-            rises = v >= base_h + rise_m
+            rises = look(h, -f, dist, -np.inf) >= base_h + rise_m
             if dist < gap_m[0]:
                 near |= rises
             else:
                 back |= rises
         front = np.ones(len(ii), bool)
         for dist in ahead_steps:
-            v, ok = look(f, dist)
-            a = ii + np.rint(f[0] * dist / c).astype(int)
-            b = jj + np.rint(f[1] * dist / c).astype(int)
-            on_seat = np.zeros(len(ii), bool)
-            on_seat[ok] = seat[a[ok], b[ok]] | (np.abs(v[ok] - base_h[ok]) < 0.03)
-            front &= on_seat
+            level = np.abs(look(h, f, dist, -np.inf) - base_h) < 0.03
+            front &= look(seat, f, dist, False) | level
         good = back & ~near & front
         if not good.any():
             out.append(None)
@@ -210,12 +204,7 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
             free = np.ones(len(ii), bool)
             reach = np.zeros(len(ii))
             for dist in side_steps:
-                a = ii + np.rint(sgn * side[0] * dist / c).astype(int)
-                b = jj + np.rint(sgn * side[1] * dist / c).astype(int)
-                ok = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
-                on = np.zeros(len(ii), bool)
-                on[ok] = seat[a[ok], b[ok]]
-                free &= on
+                free &= look(seat, sgn * side, dist, False)
                 reach = np.where(free, dist, reach)
             room = np.minimum(room, reach)
         good &= room >= 0.8 * float(room[good].max())
