@@ -27,22 +27,27 @@ sys.path.insert(0, str(HERE))
 
 
 def one(task: dict, preset: str) -> dict:
+    import trimesh
+
     from chair_imagination import Settings
     from chair_imagination.fidelity import filled_share_along
     from chair_imagination.mesh import load_mesh
-    from chair_imagination.preprocess import prepare
+    from chair_imagination.preprocess import prepare, refined_hulls
 
     mesh = load_mesh(task["path"])
-    out = {"file": task["file"], "label": task["label"], "category": task["category"]}
-    for name, refine in (("before", False), ("after", True)):
-        s = Settings.preset(preset).replace(preprocess={"refine_hulls": refine, "cache": False})
-        t0 = time.perf_counter()
-        obj = prepare(mesh, s.preprocess, name=task["file"])
-        dt_s = time.perf_counter() - t0
-        up_obb = obj.R_obb_from_mesh @ np.asarray(task["up"], float)
-        out[name] = {"share_5cm": filled_share_along(obj.hulls, obj.vertices_obb_m, obj.faces, up_obb),
-                     "n_hulls": len(obj.hulls), "preprocess_s": dt_s, "n_parts": obj.info["n_parts"],
-                     "report": obj.info["hull_fidelity"]}
+    # One decomposition: "before" is the preset's hulls as it gives them, "after" the same hulls
+    # refined, exactly as prepare() refines them when the setting is on.
+    s = Settings.preset(preset).replace(preprocess={"refine_hulls": False, "cache": False}).preprocess
+    obj = prepare(mesh, s, name=task["file"])
+    up_obb = obj.R_obb_from_mesh @ np.asarray(task["up"], float)
+    obb_mesh = trimesh.Trimesh(obj.vertices_obb_m, obj.faces, process=False)
+    t0 = time.perf_counter()
+    after, report, _ = refined_hulls(obb_mesh, list(obj.hulls), s, refine=True)
+    refine_s = time.perf_counter() - t0
+    out = {"file": task["file"], "label": task["label"], "category": task["category"], "refine_s": refine_s}
+    for name, hulls, rep in (("before", obj.hulls, obj.info["hull_fidelity"]), ("after", after, report)):
+        out[name] = {"share_5cm": filled_share_along(hulls, obj.vertices_obb_m, obj.faces, up_obb),
+                     "n_hulls": len(hulls), "n_parts": obj.info["n_parts"], "report": rep}
     return out
 
 
@@ -119,7 +124,7 @@ def summarise(name: str, rows: list[dict], n_err: int) -> str:
     chair = np.array([r["label"] == "chair" for r in rows])
     hb = np.mean([r["before"]["n_hulls"] for r in rows])
     ha = np.mean([r["after"]["n_hulls"] for r in rows])
-    extra = np.array([r["after"]["preprocess_s"] - r["before"]["preprocess_s"] for r in rows])
+    extra = np.array([r["refine_s"] for r in rows])
     return (f"| {name} | {len(rows)} | {n_err} | {b.mean():.3f} | {a.mean():.3f} | {np.percentile(b, 90):.3f} | "
             f"{np.percentile(a, 90):.3f} | {(b > 0.2).sum()} | {(a > 0.2).sum()} | {(b[chair] > 0.2).sum()} | "
             f"{(a[chair] > 0.2).sum()} | {hb:.1f} | {ha:.1f} | {extra.mean():.2f}, {extra.max():.2f} |")
