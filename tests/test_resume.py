@@ -95,9 +95,11 @@ def evaluate_cmd(labels: Path, out: Path, workers: int = 2) -> list[str]:
             "--preset", "ci", "--workers", str(workers)]
 
 
-def run_evaluate(labels: Path, out: Path, workers: int = 2, env=None) -> subprocess.CompletedProcess:
+def run_evaluate(labels: Path, out: Path, workers: int = 2, env=None, expect: int = 3) -> subprocess.CompletedProcess:
+    """Run ``evaluate``; OBJECTS hold a truncated STL, so the run ends with exit 3 (finished, one
+    object without a verdict)."""
     run = subprocess.run(evaluate_cmd(labels, out, workers), capture_output=True, text=True, timeout=600, env=env)
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == expect, run.stderr
     return run
 
 
@@ -278,3 +280,48 @@ def test_killed_evaluation_resumes_with_every_object_exactly_once(tmp_path):
     broken = by_file["meshes/broken.stl"]
     assert broken["error_kind"] == "input" and "truncated" in broken["error"]
     assert reference["n_objects"] == len(files) and reference["n_errors"] == 1
+
+
+# ---------------------------------------------------------------------- one run per folder
+def test_second_evaluate_into_a_busy_folder_is_refused_and_corrupts_nothing(tmp_path):
+    # Twice the objects, one worker: the first run is still busy when the second one starts.
+    objects = [(f"{Path(f).parent}/{k}{Path(f).name}", *rest) for k in "ab" for f, *rest in OBJECTS]
+    files = write_dataset(tmp_path / "data", objects)
+    labels = tmp_path / "data" / "labels.csv"
+    out = tmp_path / "out"
+    first = subprocess.Popen(evaluate_cmd(labels, out, workers=1), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    deadline = time.monotonic() + 300
+    while _count_lines(out / "results.jsonl") < 1:
+        assert first.poll() is None, "the first run ended before its first result"
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    second = subprocess.run(evaluate_cmd(labels, out, workers=1), capture_output=True, text=True, timeout=300)
+    running_when_refused = first.poll() is None
+    first_out, first_err = first.communicate(timeout=600)
+    print(f"\nsecond run: exit {second.returncode}, stderr {second.stderr.strip()!r}; first run still "
+          f"running when refused: {running_when_refused}; first run: exit {first.returncode}")
+    assert running_when_refused, "the first run finished before the second could be refused"
+    assert second.returncode == 2
+    assert second.stderr.count("\n") == 1 and f"pid {first.pid}" in second.stderr and str(out) in second.stderr
+    assert first.returncode == 3, first_err  # the truncated STLs have no verdict
+    rows = result_lines(out)
+    assert sorted(r["file"] for r in rows) == sorted(files)
+    assert json.loads((out / "metrics.json").read_text())["n_objects"] == len(files)
+    # The lock is gone with its holder: a third run goes in, finds everything done.
+    third = run_evaluate(labels, out, workers=1)
+    assert f"{len(files)}/{len(files)} already done" in third.stderr
+    assert result_lines(out) == rows
+
+
+def test_files_missing_on_disk_are_reported_before_the_run(tmp_path):
+    objects = [OBJECTS[1], ("meshes/gone.obj", "chair", "chair", None), OBJECTS[3]]
+    write_dataset(tmp_path / "data", [o for o in objects if o[0] != "meshes/gone.obj"])
+    write_labels(tmp_path / "data" / "labels.csv", objects)
+    run = run_evaluate(tmp_path / "data" / "labels.csv", tmp_path / "out", workers=1)
+    first_line = run.stderr.strip().splitlines()[0]
+    assert first_line.startswith("1 of 3 files listed in labels.csv do not exist") and "meshes/gone.obj" in first_line
+    rows = {r["file"]: r for r in result_lines(tmp_path / "out")}
+    assert rows["meshes/gone.obj"]["error_kind"] == "input" and "no such file" in rows["meshes/gone.obj"]["error"]
+    assert "error" not in rows[OBJECTS[1][0]] and "error" not in rows[OBJECTS[3][0]]
+    assert "1 of 3 objects got no verdict" in run.stderr

@@ -4,8 +4,8 @@ A re-implementation of "Is That a Chair? Imagining Affordances Using Simulations
 Articulated Human Body" (Wu, Misra, Chirikjian, ICRA 2020)::
 
     from chair_imagination import imagine, Settings
-    verdict = imagine("armchair.glb")                    # the paper's settings
-    verdict = imagine("armchair.glb", Settings.preset("fast"))
+    verdict = imagine("armchair.glb")                    # the default preset, "fast"
+    verdict = imagine("armchair.glb", Settings())        # the paper's protocol and values
     print(verdict.is_chair, verdict.functional_pose)
 """
 

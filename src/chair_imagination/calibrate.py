@@ -28,7 +28,7 @@ from . import affordance
 from .agent import C_KEY, link_reference_axes
 from .evaluate import _safe_id, evaluate, read_results
 from .metrics import pose_correct
-from .settings import AffordanceSettings, DecisionSettings, Settings
+from .settings import DEFAULT_PRESET, AffordanceSettings, DecisionSettings, Settings
 
 __all__ = ["ObjectTrials", "load_training_data", "rescore", "calibrate_thresholds", "calibrate",
            "AFFORDANCE_GRID", "DECISION_GRID"]
@@ -212,7 +212,7 @@ def _fields(dc) -> dict:
 def calibrate(trainset, out_settings: Path, base: Settings | None = None, *, work_dir: Path | None = None,
               workers: int = 1, progress: bool = False) -> dict:
     """Simulate the training set once, tune the thresholds, write ``out_settings`` (TOML)."""
-    base = base or Settings.preset("fast")
+    base = base or Settings.preset(DEFAULT_PRESET)
     # Every pose and trial is needed to re-score under other thresholds: no pruning shortcuts.
     sim = base.replace(sitting={"prune_poses": False, "skip_low_poses": False, "skip_unsupported_poses": False,
                                 "futility_stop": False})

@@ -1,8 +1,10 @@
-"""Command line: ``chair-imagination classify | evaluate | calibrate | synth``.
+"""Command line: ``chair-imagination classify | evaluate | calibrate | synth | cache``.
 
-Exit codes: 0 success, 2 bad input or settings (one line on stderr), 1 internal error.
-Standard output carries only the command's own output (``--json`` prints exactly one JSON
-object): C libraries that print (pybullet, V-HACD) are sent to /dev/null.
+Also ``python -m chair_imagination``.  Exit codes: 0 success, 2 bad input or settings (one line
+on stderr), 1 internal error; ``evaluate`` exits 3 when the run finished but some objects got no
+verdict (their error lines are in ``results.jsonl``).  Standard output carries only the
+command's own output (``--json`` prints exactly one JSON object): C libraries that print
+(pybullet, V-HACD) are sent to /dev/null.
 """
 
 from __future__ import annotations
@@ -16,8 +18,13 @@ from typing import Optional
 
 import typer
 
+from .settings import DEFAULT_PRESET, PRESETS
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Is it a chair? Imagine sitting on it (Wu, Misra, Chirikjian, ICRA 2020).")
+
+#: ``evaluate``'s exit status when some objects ended in an error instead of a verdict.
+EXIT_SOME_FAILED = 3
 
 
 class Units(str, Enum):
@@ -37,8 +44,29 @@ class ExecutorKind(str, Enum):
     ray = "ray"
 
 
-#: The preset the commands run when none is given (``Settings()`` itself is the paper).
-DEFAULT_PRESET = "fast"
+#: The presets of :meth:`Settings.preset`, as the options' choices.
+Preset = Enum("Preset", {name.replace("-", "_"): name for name in PRESETS}, type=str)
+
+_PRESET_HELP = (f"Settings preset (default {DEFAULT_PRESET}; paper = Settings(), the paper's protocol). "
+                "With --settings: the base the file's values override.")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+        from .pipeline import versions
+
+        v = versions("mujoco")
+        typer.echo(f"chair-imagination {__version__} (python {v['python']}, numpy {v['numpy']}, "
+                   f"trimesh {v['trimesh']}, mujoco {v.get('mujoco', '-')}, pybullet {v.get('pybullet', '-')}, "
+                   f"coacd {v.get('coacd', '-')})")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version (and the engines' versions) and exit.")) -> None:
+    """Is it a chair? Imagine sitting on it (Wu, Misra, Chirikjian, ICRA 2020)."""
 
 
 def _reserve_stdout() -> None:
@@ -63,10 +91,12 @@ def _fail(message: str, code: int = 2) -> "typer.Exit":
     return typer.Exit(code)
 
 
-def load_settings(settings_file: Optional[Path], preset: Optional[str], engine: Optional[Engine],
+def load_settings(settings_file: Optional[Path], preset, engine: Optional[Engine],
                   workers: Optional[int], seed: Optional[int]):
     """Settings from a preset and/or a TOML file, with command-line overrides on top."""
     from .settings import Settings
+
+    preset = getattr(preset, "value", preset)
 
     if settings_file is not None:
         # The file overrides the preset given on the command line (or its own ``preset`` key,
@@ -92,8 +122,8 @@ def classify(
     units: Units = typer.Option(Units.m, "--units", help="Unit of the file's coordinates."),
     scale: float = typer.Option(1.0, "--scale", help="Extra uniform scale factor."),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
-    preset: Optional[str] = typer.Option(None, "--preset", help="fast (default), faithful, paper, paper-fast, reference or ci."),
-    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
+    preset: Optional[Preset] = typer.Option(None, "--preset", help=_PRESET_HELP),
+    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine (default: the preset's)."),
     workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Processes for the sitting trials."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice."),
     render: Optional[Path] = typer.Option(None, "--render", help="Write renders of the imagination to this folder."),
@@ -108,8 +138,9 @@ def classify(
     path = mesh if mesh is not None else default_example()
     try:
         s = load_settings(settings_file, preset, engine, workers, seed)
-        progress = None if json_out else _stage_printer()
-        result = imagine(path, s, units=units.value, scale=scale, keep=render is not None, progress=progress)
+        with _StageProgress(enabled=not json_out) as progress:
+            result = imagine(path, s, units=units.value, scale=scale, keep=render is not None,
+                             progress=progress)
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))
     except Exception as exc:  # noqa: BLE001 - one line unless --debug
@@ -134,17 +165,37 @@ def classify(
         sys.stdout.write(verdict.summary() + "\n")
 
 
-def _stage_printer():
-    if not sys.stderr.isatty():
-        return None
+class _StageProgress:
+    """Rich progress bars of the stages on stderr, only when stderr is a terminal.
 
-    def show(stage: str, done: int, total: int) -> None:
-        sys.stderr.write(f"\r{stage}: {done}/{total}   ")
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+    Used as ``with _StageProgress() as progress: imagine(..., progress=progress)``; off a
+    terminal (a pipe, a log file) ``progress`` is None and nothing is drawn.
+    """
 
-    return show
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.bar = None
+        self.tasks: dict = {}
+
+    def __enter__(self):
+        if not self.enabled:
+            return None
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.bar = Progress(TextColumn("{task.description:14s}"), BarColumn(), MofNCompleteColumn(),
+                            TimeElapsedColumn(), console=Console(file=sys.stderr), transient=False)
+        self.bar.start()
+        return self.update
+
+    def update(self, stage: str, done: int, total: int) -> None:
+        if stage not in self.tasks:
+            self.tasks[stage] = self.bar.add_task(stage, total=total)
+        self.bar.update(self.tasks[stage], completed=done, total=total)
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.stop()
 
 
 @app.command()
@@ -155,9 +206,9 @@ def evaluate(
                                           help="Objects evaluated in parallel (default 1; with --executor ray: "
                                                "the cluster's CPUs)."),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="TOML settings file."),
-    preset: Optional[str] = typer.Option(None, "--preset", help="fast (default), faithful, paper, paper-fast, reference or ci."),
-    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine."),
-    seed: Optional[int] = typer.Option(None, "--seed"),
+    preset: Optional[Preset] = typer.Option(None, "--preset", help=_PRESET_HELP),
+    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine (default: the preset's)."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice (default: the preset's, 0)."),
     timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
     limit: Optional[int] = typer.Option(None, "--limit", help="Only the first N objects."),
     render: bool = typer.Option(False, "--render", help="Render every object into OUT/renders/ (for the report)."),
@@ -167,7 +218,11 @@ def evaluate(
                                           help="Ray cluster: HOST:PORT, auto or ray://HOST:10001 "
                                                "(with --executor ray; default: a local Ray)."),
 ):
-    """Classify every object of a labelled set and report accuracy and functional-pose metrics."""
+    """Classify every object of a labelled set and report accuracy and functional-pose metrics.
+
+    Exit status: 0 when every object got a verdict, 3 when the run finished but some objects
+    ended in an error (listed in results.jsonl), 2 for a bad dataset, folder or settings.
+    """
     _reserve_stdout()
     import contextlib
 
@@ -191,21 +246,26 @@ def evaluate(
         # Ray prints its workers' crash notices on stdout: keep stdout for the summary.
         with contextlib.redirect_stdout(sys.stderr) if ex is not None else contextlib.nullcontext():
             metrics = run_evaluation(dataset, out, s, workers=workers or 1, timeout_s=timeout, executor=ex,
-                                     progress=True, limit=limit, render=render)
+                                     progress=True, limit=limit, render=render,
+                                     notify=lambda message: typer.echo(message, err=True))
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))
     sys.stdout.write(summary_text(metrics) + "\n")
     sys.stdout.write(f"results: {out}/results.jsonl, metrics: {out}/metrics.json, report: {out}/report.html\n")
+    if metrics.get("n_errors"):
+        typer.echo(f"{metrics['n_errors']} of {metrics.get('n_objects', 0)} objects got no verdict "
+                   f"(see their error lines in {out}/results.jsonl)", err=True)
+        raise typer.Exit(EXIT_SOME_FAILED)
 
 
 @app.command()
 def calibrate(
     trainset: Path = typer.Argument(..., help="Training set folder holding labels.csv."),
     out: Path = typer.Option(..., "--out", help="Settings file to write (TOML)."),
-    workers: int = typer.Option(1, "--workers", min=1),
+    workers: int = typer.Option(1, "--workers", min=1, help="Training objects simulated in parallel."),
     settings_file: Optional[Path] = typer.Option(None, "--settings", help="Base settings (TOML)."),
-    preset: Optional[str] = typer.Option(None, "--preset", help="Base preset (default: fast)."),
-    engine: Optional[Engine] = typer.Option(None, "--engine"),
+    preset: Optional[Preset] = typer.Option(None, "--preset", help=_PRESET_HELP),
+    engine: Optional[Engine] = typer.Option(None, "--engine", help="Physics engine (default: the preset's)."),
     work: Optional[Path] = typer.Option(None, "--work", help="Folder for the training simulation (resumable)."),
 ):
     """Tune the sitting-model and decision thresholds on a labelled training set."""
@@ -226,6 +286,43 @@ def calibrate(
         + f"wrote {out}\n")
 
 
+@app.command()
+def cache(
+    clear: bool = typer.Option(False, "--clear", help="Delete the cached decompositions."),
+    settings_file: Optional[Path] = typer.Option(
+        None, "--settings", help="TOML settings file whose preprocess.cache_dir names the folder."),
+):
+    """Where the convex-decomposition cache is, how big it is, and (with --clear) empty it.
+
+    The folder is ``preprocess.cache_dir`` if a settings file sets it, else
+    ``$CHAIR_IMAGINATION_CACHE``, else ``$XDG_CACHE_HOME/chair-imagination`` (default
+    ``~/.cache/chair-imagination``).  Only the cache's own entries are deleted.
+    """
+    from .preprocess import cache_dir, cache_entries
+    from .settings import SettingsError
+
+    try:
+        s = load_settings(settings_file, None, None, None, None)
+    except SettingsError as exc:
+        raise _fail(str(exc))
+    folder = cache_dir(s.preprocess)
+    entries = cache_entries(folder)
+    size = sum(f.stat().st_size for f in entries)
+    if not clear:
+        sys.stdout.write(f"{folder}: {len(entries)} decompositions, {size / 2**20:.1f} MiB\n")
+        return
+    removed = 0
+    for f in entries:
+        try:
+            f.unlink()
+            removed += 1
+        except FileNotFoundError:  # another process removed it first
+            pass
+        except OSError as exc:
+            raise _fail(f"{f}: could not delete: {exc.strerror or exc}")
+    sys.stdout.write(f"{folder}: deleted {removed} decompositions ({size / 2**20:.1f} MiB)\n")
+
+
 class SoupLevel(str, Enum):
     none = "none"
     mild = "mild"
@@ -237,7 +334,8 @@ def synth(
     out: Path = typer.Argument(..., help="Output folder (meshes/ and labels.csv)."),
     n: int = typer.Option(200, "--n", min=1, help="Number of objects."),
     seed: int = typer.Option(0, "--seed", help="Dataset seed."),
-    chair_fraction: float = typer.Option(0.35, "--chair-fraction", min=0.0, max=1.0),
+    chair_fraction: float = typer.Option(0.35, "--chair-fraction", min=0.0, max=1.0,
+                                         help="Share of chairs among the objects."),
     soup: SoupLevel = typer.Option(
         SoupLevel.none, "--soup",
         help="Write objects as exporters' triangle soup: none (clean primitives, the default), mild "

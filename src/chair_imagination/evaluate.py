@@ -37,7 +37,7 @@ import numpy as np
 
 from .mesh import InputError
 from .metrics import compute_metrics
-from .settings import Settings
+from .settings import DEFAULT_PRESET, Settings
 
 __all__ = ["DatasetRow", "read_labels", "evaluate", "read_results", "ResultStore", "LocalExecutor",
            "evaluate_one"]
@@ -99,8 +99,7 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
     """
     from .pipeline import imagine
 
-    base = {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
-            "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None}
+    base = _base_row(row)
     t0 = time.perf_counter()
     try:
         im = imagine(row.path, settings, name=row.path, keep=trials_dir is not None or render_dir is not None)
@@ -331,57 +330,129 @@ def _child(fn, task, send) -> None:
 # ---------------------------------------------------------------------- the run
 def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: Settings | None = None, *,
              workers: int = 1, timeout_s: float = 1800.0, executor=None, save_trial_scores: bool = True,
-             render: bool = False, progress: bool = False, limit: int | None = None) -> dict:
-    """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics."""
+             render: bool = False, progress: bool = False, limit: int | None = None,
+             notify: Callable[[str], None] | None = None) -> dict:
+    """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics.
+
+    ``notify`` receives the messages a user should read before and after the run (files of
+    labels.csv that do not exist, how many objects a resumed folder already holds).  Only one
+    run at a time may write into ``out_dir``: a second one raises :class:`InputError`.
+    """
     from . import pipeline  # noqa: F401 - loaded before forking, so every worker runs the same code
 
-    s = settings or Settings.preset("fast")
+    s = settings or Settings.preset(DEFAULT_PRESET)
+    say = notify or (lambda message: None)
     rows = read_labels(dataset)
     if limit is not None:
         rows = rows[:limit]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _check_run(out, s)
-    store = ResultStore(out / "results.jsonl")
-    todo = [r for r in rows if r.file not in store]
-    trials_dir = str(out / "trials") if save_trial_scores else None
-    render_dir = str(out / "renders") if render else None
-    # Parallelism is across objects here; each object runs its trials in its own process.
-    s_obj = s.replace(workers=1)
-    ex = executor or LocalExecutor(workers=workers, timeout_s=timeout_s)
+    with _RunLock(out):
+        _check_run(out, s)
+        store = ResultStore(out / "results.jsonl")
+        missing = [r for r in rows if r.file not in store and not os.path.isfile(r.path)]
+        if missing:
+            names = ", ".join(r.file for r in missing[:5]) + (", ..." if len(missing) > 5 else "")
+            say(f"{len(missing)} of {len(rows)} files listed in labels.csv do not exist (recorded as errors): {names}")
+            for r in missing:
+                store.add({**_base_row(r), "error": f"{r.path}: no such file (listed in labels.csv)",
+                           "error_kind": "input"})
+        todo = [r for r in rows if r.file not in store]
+        n_done = len(rows) - len(todo) - len(missing)
+        if n_done and not todo:
+            say(f"{n_done}/{len(rows)} already done in {out}: nothing to run (metrics and report rewritten)")
+        elif n_done:
+            say(f"{n_done}/{len(rows)} already done in {out}: running the other {len(todo)}")
+        trials_dir = str(out / "trials") if save_trial_scores else None
+        render_dir = str(out / "renders") if render else None
+        # Parallelism is across objects here; each object runs its trials in its own process.
+        s_obj = s.replace(workers=1)
+        ex = executor or LocalExecutor(workers=workers, timeout_s=timeout_s)
 
-    def run(row: DatasetRow) -> dict:
-        return evaluate_one(row, s_obj, trials_dir, render_dir)
+        def run(row: DatasetRow) -> dict:
+            return evaluate_one(row, s_obj, trials_dir, render_dir)
 
-    def failed(row: DatasetRow, why: str) -> dict:
-        return {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
-                "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None,
-                "error": f"{row.path}: {why}", "error_kind": "crash"}
+        def failed(row: DatasetRow, why: str) -> dict:
+            return {**_base_row(row), "error": f"{row.path}: {why}", "error_kind": "crash"}
 
-    bar = _progress(len(rows), len(rows) - len(todo)) if progress else None
-    try:
-        for row, result in ex.map(run, todo, failed):
-            if isinstance(result, dict) and "__error__" in result:
-                result = failed(row, result["__error__"])
-            store.add(result)
+        bar = _progress(len(rows), len(rows) - len(todo)) if progress else None
+        try:
+            for row, result in ex.map(run, todo, failed):
+                if isinstance(result, dict) and "__error__" in result:
+                    result = failed(row, result["__error__"])
+                store.add(result)
+                if bar:
+                    bar.advance(row, result)
+        finally:
             if bar:
-                bar.advance(row, result)
-    finally:
-        if bar:
-            bar.close()
-    wanted = {r.file for r in rows}
-    results = [store.rows[f] for f in (r.file for r in rows) if f in store.rows and f in wanted]
-    metrics = compute_metrics(results)
-    metrics["settings_preset"] = s.preset_name
-    metrics["engine"] = s.engine
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    try:
-        from .report import write_report
+                bar.close()
+        wanted = {r.file for r in rows}
+        results = [store.rows[f] for f in (r.file for r in rows) if f in store.rows and f in wanted]
+        metrics = compute_metrics(results)
+        metrics["settings_preset"] = s.preset_name
+        metrics["engine"] = s.engine
+        _atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1))
+        try:
+            from .report import write_report
 
-        write_report(results, metrics, out)
-    except Exception as exc:  # noqa: BLE001 - plots must never lose the results
-        (out / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+            write_report(results, metrics, out)
+        except Exception as exc:  # noqa: BLE001 - plots must never lose the results
+            (out / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
     return metrics
+
+
+def _base_row(row: DatasetRow) -> dict:
+    """The keys every result line starts with (the labelled row as given)."""
+    return {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
+            "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None}
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    """Write then rename: a reader (or a killed run) never sees half a file."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+class _RunLock:
+    """An exclusive lock on a run folder for the length of one ``evaluate``.
+
+    ``flock`` on ``OUT/.lock``: the kernel drops it when the holder dies, however it dies, so a
+    killed run never leaves a stale lock behind.  The file holds the holder's pid, for the
+    message.
+    """
+
+    def __init__(self, out: Path):
+        self.path = out / ".lock"
+        self.fh = None
+
+    def __enter__(self) -> "_RunLock":
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock (one run per folder is then the user's to keep)
+            return self
+        fh = open(self.path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "?"
+            fh.close()
+            raise InputError(f"{self.path.parent}: another evaluate (pid {holder}) is writing into this folder; "
+                             "wait for it to finish or use another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        self.fh = fh
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.fh is not None:
+            import fcntl
+
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+            self.fh.close()
 
 
 def _check_run(out: Path, s: Settings) -> None:
@@ -397,9 +468,7 @@ def _check_run(out: Path, s: Settings) -> None:
         if theirs and theirs.get("settings") != mine["settings"]:
             raise InputError(f"{out}: holds results of other settings; evaluate into a new --out folder")
         return
-    tmp = meta.with_suffix(".tmp")
-    tmp.write_text(json.dumps(mine, indent=1))
-    os.replace(tmp, meta)
+    _atomic_write_text(meta, json.dumps(mine, indent=1))
 
 
 class _progress:

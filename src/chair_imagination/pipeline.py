@@ -12,10 +12,10 @@ import trimesh
 
 from . import __version__, affordance
 from .agent import build_agent
-from .mesh import InputError, load_mesh, validate_mesh
+from .mesh import InputError, _as_single_mesh as as_single_mesh, load_mesh, validate_mesh
 from .physics import make_world
 from .preprocess import prepare
-from .settings import Settings
+from .settings import DEFAULT_PRESET, Settings
 from .sitting import TrialRunner, imagine_functional_poses
 from .stability import R_from_euler, imagine_stable_poses
 from .verdict import StablePoseReport, Verdict, pose_in_mesh_frame
@@ -57,8 +57,9 @@ def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m",
 
     Parameters
     ----------
-    mesh_or_path : str, path-like or trimesh.Trimesh
-        A mesh file (OBJ, OFF, STL, PLY, GLB/GLTF) or a mesh, in any orientation.
+    mesh_or_path : str, path-like, trimesh.Trimesh or trimesh.Scene
+        A mesh file (OBJ, OFF, STL, PLY, GLB/GLTF), a mesh or a scene (its geometry with
+        every node's transform applied), in any orientation.
     settings : Settings, optional
         Defaults to ``Settings.preset("fast")``, the recommended configuration; pass
         ``Settings()`` for the paper's protocol and values.
@@ -80,11 +81,16 @@ def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m",
     InputError
         The mesh cannot be used (the message names the file and the problem).
     """
-    s = settings or Settings.preset("fast")
+    s = settings or Settings.preset(DEFAULT_PRESET)
     t_start = time.perf_counter()
-    if isinstance(mesh_or_path, trimesh.Trimesh):
+    if isinstance(mesh_or_path, (trimesh.Trimesh, trimesh.Scene)):
         label = name or "<mesh>"
-        mesh = mesh_or_path.copy()
+        if isinstance(mesh_or_path, trimesh.Scene) and not mesh_or_path.geometry:
+            raise InputError(f"{label}: the scene holds no geometry")
+        # A scene is flattened as a scene file is: every node's transform applied, only
+        # triangle geometry kept.
+        mesh = (as_single_mesh(mesh_or_path, label, "scene") if isinstance(mesh_or_path, trimesh.Scene)
+                else mesh_or_path.copy())
         if units != "m" or scale != 1.0:
             from .mesh import UNITS_M
 
@@ -94,7 +100,7 @@ def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m",
         label = name or str(mesh_or_path)
         mesh = load_mesh(mesh_or_path, units=units, scale=scale)
     else:
-        raise InputError(f"{name or mesh_or_path!r}: expected a file path or a trimesh.Trimesh")
+        raise InputError(f"{name or mesh_or_path!r}: expected a file path, a trimesh.Trimesh or a trimesh.Scene")
 
     obj = prepare(mesh, s.preprocess, name=label, seed=s.seed)
     t_pre = time.perf_counter()

@@ -36,6 +36,7 @@ import math
 import logging
 import multiprocessing
 import os
+import re
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -787,6 +788,19 @@ def cache_dir(s: PreprocessSettings) -> Path:
         base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         d = Path(base) / "chair-imagination"
     return d
+
+
+#: Names of the cache's own files: decompositions (``<key>.npz``), refined or measured hulls
+#: (``<key>-refined.npz``, ``<key>-measured.npz``) and the temporary files of a killed write.
+_CACHE_ENTRY = re.compile(r"^(?:[0-9a-f]{32}(?:-refined|-measured)?\.npz|tmp[^/]*\.tmp)$")
+
+
+def cache_entries(folder: Path) -> list[Path]:
+    """The decomposition cache's own files in ``folder`` (nothing else a user keeps there)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    return sorted(f for f in folder.iterdir() if _CACHE_ENTRY.match(f.name) and f.is_file())
 
 
 def _cache_key(mesh_obb, s: PreprocessSettings, seed: int) -> str:

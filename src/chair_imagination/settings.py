@@ -35,6 +35,8 @@ __all__ = [
     "DecisionSettings",
     "Settings",
     "SettingsError",
+    "PRESETS",
+    "DEFAULT_PRESET",
 ]
 
 
@@ -539,6 +541,10 @@ _SECTIONS = ("preprocess", "stability", "agent", "sitting", "affordance", "decis
 
 #: Preset names, in the order of ``Settings.preset``'s documentation.
 PRESETS = ("fast", "faithful", "paper", "paper-fast", "reference", "ci")
+
+#: The preset the commands, ``imagine()`` and ``evaluate()`` run when none is given
+#: (``Settings()`` itself is the paper).
+DEFAULT_PRESET = "fast"
 
 #: Model choices that differ from the paper, each measured on synthetic training data and on
 #: the dev set (numbers in docs/design.md): a fixed-size agent (metric inputs: a person's size
