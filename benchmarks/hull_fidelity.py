@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime as dt
+import json
 import sys
 import time
 from pathlib import Path
@@ -23,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import environment  # noqa: E402  - benchmarks/environment.py
 sys.path.insert(0, str(HERE))
 
 
@@ -110,8 +113,10 @@ def main() -> None:
                           "Share of the footprint, seen from the true up direction, where the collision hulls stand "
                           "more than 5 cm above the mesh.\n")
     with out_md.open("a") as fh:
+        env = environment.record()
         fh.write(f"\n## {args.preset} ({dt.datetime.now().isoformat(timespec='minutes')})\n"
-                 f"`{' '.join(sys.argv)}`\n\n"
+                 f"`{' '.join(sys.argv)}`; environment "
+                 f"{'as pinned in ' + env['constraints'] if env['matches'] else 'differs: ' + json.dumps(env['differs'])}\n\n"
                  "| set | objects | errors | mean before | mean after | p90 before | p90 after | > 20 % before | "
                  "> 20 % after | chairs > 20 % before | after | hulls before | after | refinement s (mean, max) |\n"
                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n" + "\n".join(lines) + "\n")

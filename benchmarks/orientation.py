@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import environment  # noqa: E402  - benchmarks/environment.py
 
 
 def rotation(seed: int, k: int) -> np.ndarray:
@@ -155,6 +157,7 @@ def main() -> None:
             print(f"[{n}/{len(todo)}] {task['key']} {'error' if 'error' in result else result['is_chair']}",
                   file=sys.stderr)
     text, summary = summarise([done[t["key"]] for t in tasks if t["key"] in done], args.rotations)
+    summary["environment"] = environment.record()
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
     out_md = HERE / "results" / f"orientation-{day}.md"
     if not out_md.exists():

@@ -32,6 +32,8 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import environment  # noqa: E402  - benchmarks/environment.py
 VERDICT_KEYS = ("is_chair", "correct_sittings", "sitting_quality", "functional_pose", "stable_poses")
 
 
@@ -127,6 +129,7 @@ def write_report(runs: list[dict], args, dataset_info: dict) -> Path:
     js = md.with_suffix(".json")
     prev = json.loads(js.read_text()) if js.exists() else []
     prev.append({"args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}, "dataset": dataset_info,
+                 "environment": environment.record(),
                  "runs": [{k: v for k, v in r.items() if k != "verdicts"} for r in runs]})
     js.write_text(json.dumps(prev, indent=1))
     return md

@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import environment  # noqa: E402  - benchmarks/environment.py
 
 
 def pick_objects(dataset: Path, n: int, seed: int, first: bool = False) -> Path:
@@ -150,7 +152,8 @@ def main() -> None:
     day = dt.date.today().isoformat()
     args.out.mkdir(parents=True, exist_ok=True)
     record = {"date": day, "dataset": str(args.dataset), "n": n, "workers": args.workers, "seed": args.seed,
-              "versions": versions(), "command": " ".join(sys.argv), "table": table}
+              "versions": versions(), "environment": environment.record(), "command": " ".join(sys.argv),
+              "table": table}
     jpath = args.out / f"speed-{day}.json"
     history = json.loads(jpath.read_text()) if jpath.exists() else []
     history.append(record)

@@ -91,6 +91,7 @@ import math
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from . import Contacts, World
 from .. import agent as agent_mod
@@ -165,42 +166,16 @@ def _multiccd_options(opt) -> None:
 
 
 # ---------------------------------------------------------------------- small rotations
-def _quat_products_basis() -> np.ndarray:
-    """T (4, 4, 9) with R(q).ravel()[k] = Σ_ij T[i, j, k]·q_i·q_j for a unit quaternion (w, x, y, z)."""
-    T = np.zeros((4, 4, 9))
-    for k, terms in enumerate((
-            ((0, 0, 1), (1, 1, 1), (2, 2, -1), (3, 3, -1)),  # R00 = w² + x² − y² − z²
-            ((1, 2, 2), (0, 3, -2)),                          # R01 = 2(xy − wz)
-            ((1, 3, 2), (0, 2, 2)),                           # R02 = 2(xz + wy)
-            ((1, 2, 2), (0, 3, 2)),                           # R10 = 2(xy + wz)
-            ((0, 0, 1), (1, 1, -1), (2, 2, 1), (3, 3, -1)),  # R11
-            ((2, 3, 2), (0, 1, -2)),                          # R12 = 2(yz − wx)
-            ((1, 3, 2), (0, 2, -2)),                          # R20 = 2(xz − wy)
-            ((2, 3, 2), (0, 1, 2)),                           # R21 = 2(yz + wx)
-            ((0, 0, 1), (1, 1, -1), (2, 2, -1), (3, 3, 1)),  # R22
-    )):
-        for i, j, c in terms:
-            if i == j:
-                T[i, i, k] = c
-            else:  # split a cross term evenly over (i, j) and (j, i)
-                T[i, j, k] = T[j, i, k] = c / 2
-    return T
-
-
-_QUAT_BASIS = _quat_products_basis().reshape(16, 9)
-
 #: Rows and columns of xmat that hold the scored link axes (agent.SCORED_LINKS).
 _SCORED_ROWS = np.arange(len(agent_mod.SCORED_LINKS))
 _SCORED_AXES = np.array([axis for _, axis in agent_mod.SCORED_LINKS], np.int64)
 
 
 def _quats_to_mats(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) of quaternions (n, 4), normalised first (as mju_quat2Mat).
-
-    One matrix product instead of a loop of ``mju_quat2Mat`` calls: the drop loop converts every
-    recorded step.  Equal to MuJoCo's matrices to rounding (1e-15)."""
-    q = quat_wxyz / np.sqrt(np.einsum("ni,ni->n", quat_wxyz, quat_wxyz))[:, None]
-    return ((q[:, :, None] * q[:, None, :]).reshape(len(q), 16) @ _QUAT_BASIS).reshape(-1, 3, 3)
+    """Rotation matrices (n, 3, 3) of quaternions (n, 4) in MuJoCo's (w, x, y, z) order,
+    normalised first (as ``mju_quat2Mat``).  Vectorised: the drop loop converts every recorded
+    step."""
+    return Rotation.from_quat(quat_wxyz, scalar_first=True).as_matrix()
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
@@ -210,14 +185,8 @@ def _quat_wxyz(R: np.ndarray) -> np.ndarray:
 
 
 def _axis_rot(axis, angle: float) -> np.ndarray:
-    """Rotation matrix about a unit axis (Rodrigues)."""
-    a = np.asarray(axis, float)
-    c, s = math.cos(angle), math.sin(angle)
-    x, y, z = a
-    C = 1.0 - c
-    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+    """Rotation matrix (3, 3) of ``angle`` rad about a unit ``axis`` (3,)."""
+    return Rotation.from_rotvec(np.asarray(axis, float) * angle).as_matrix()
 
 
 def _combine_inertia(parts):
