@@ -24,6 +24,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import environment  # noqa: E402  - benchmarks/environment.py
 SYNTH_SEED = 2026
 
 
@@ -100,13 +102,15 @@ def main() -> None:
                       f"{set_name} skipped", file=sys.stderr)
         else:
             sys.exit(f"unknown set {set_name!r}")
+    env = environment.record()
     out_md = HERE / "results" / f"accuracy-{day}.md"
     out_md.parent.mkdir(parents=True, exist_ok=True)
     if not out_md.exists():
         out_md.write_text(f"# Accuracy benchmark, {day}\n")
     for set_name, path in sets:
         run_dir = HERE / "runs" / f"{day}-{set_name}-{name}"
-        metrics = evaluate(path, run_dir, s, workers=args.workers, progress=True)
+        metrics = evaluate(path, run_dir, s, workers=args.workers, progress=True, render="failures",
+                           run_info={"environment": env})
         text = summary_text(metrics)
         cats = metrics.get("by_category", {})
         wrong_cats = ", ".join(f"{k} {v['correct']}/{v['n']}" for k, v in cats.items() if v["correct"] < v["n"])

@@ -6,6 +6,7 @@ nothing is downloaded.
 """
 
 import json
+import math
 import os
 import re
 import shutil
@@ -18,6 +19,7 @@ import pytest
 from PIL import Image, ImageDraw
 
 from chair_imagination.metrics import compute_metrics
+from chair_imagination.settings import Settings
 from chair_imagination.report import write_report
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -74,6 +76,11 @@ def report(tmp_path):
     rows.append(_row("tables/u.obj", "non_chair", False, renders={"error": "RuntimeError: no display"}))
     rows.append({"file": "broken.obj", "path": "/data/broken.obj", "label": "chair", "category": "chair",
                  "error": "/data/broken.obj: no triangles", "error_kind": "input", "timings_s": {"total": 0.01}})
+    # As a result line carries them: the run's settings (the report writes out their rule) and
+    # a functional pose 10° off the truth.
+    rows[0]["settings"] = Settings.preset("ci").to_dict()
+    rows[0]["up_true"] = [0.0, 0.0, 1.0]
+    rows[0]["functional_pose"] = {"up_in_mesh_frame": [0.0, math.sin(math.radians(10)), math.cos(math.radians(10))]}
     metrics = compute_metrics(rows)
     metrics.update(settings_preset="ci", engine="pybullet")
     page = write_report(rows, metrics, out)
@@ -129,8 +136,11 @@ def test_report_opens_from_the_file_system(report, tmp_path):
     dom = _dump_dom(chromium, url, tmp_path / "profile")
     body = _attrs(re.search(r"<body[^>]*>", dom).group(0))
     assert body.get("data-images-state") == "done", body
-    # 3 thumbnails + PR curve + per-category plot, every one decoded (naturalWidth > 0).
-    assert body["data-images-total"] == "5" and body["data-images-loaded"] == "5", body
+    # 3 thumbnails + PR curve + S-N plot + per-category plot, every one decoded (naturalWidth > 0).
+    assert body["data-images-total"] == "6" and body["data-images-loaded"] == "6", body
+    # The rule with the run's thresholds, and the pose error of the one object with a truth.
+    assert "How an object is called chair" in dom and "(S &gt; 5 or N ≥ 4) and S &gt; 0.1·N" in dom
+    assert re.search(r'<td data-v="[0-9.e+-]+">10\.0</td>', dom)
     assert body["data-rows"] == str(len(rows))
     tbody = re.search(r'<table id="objects">.*?<tbody>(.*?)</tbody>', dom, re.S).group(1)
     classes = re.findall(r'<tr class="([^"]*)"', tbody)

@@ -325,3 +325,23 @@ def test_files_missing_on_disk_are_reported_before_the_run(tmp_path):
     assert rows["meshes/gone.obj"]["error_kind"] == "input" and "no such file" in rows["meshes/gone.obj"]["error"]
     assert "error" not in rows[OBJECTS[1][0]] and "error" not in rows[OBJECTS[3][0]]
     assert "1 of 3 objects got no verdict" in run.stderr
+
+
+def test_evaluate_renders_the_misclassified_objects_by_default_mode(tmp_path):
+    # Toy-size furniture is never sat on: the toy chair is misclassified, the toy table is not.
+    objects = [OBJECTS[1], OBJECTS[3]]
+    write_dataset(tmp_path / "data", objects)
+    metrics = evaluate_mod.evaluate(tmp_path / "data", tmp_path / "out", CI, render="failures")
+    rows = {r["file"]: r for r in result_lines(tmp_path / "out")}
+    chair, table = rows[OBJECTS[1][0]], rows[OBJECTS[3][0]]
+    assert chair["is_chair"] is False and table["is_chair"] is False
+    assert "renders" not in table and not (tmp_path / "out" / "renders" / "meshes_table.stl").exists()
+    assert any(p.endswith("functional_pose.png") for p in chair["renders"])
+    assert all((tmp_path / "out" / p).is_file() for p in chair["renders"])
+    assert metrics["run"]["preset"] == "ci" and metrics["run"]["objects_run"] == 2
+    try:
+        evaluate_mod.evaluate(tmp_path / "data", tmp_path / "out", CI, render="some")
+    except evaluate_mod.InputError as exc:
+        assert "render must be one of none, failures, all" in str(exc)
+    else:
+        raise AssertionError("a bad render mode was accepted")

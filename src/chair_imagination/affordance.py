@@ -11,14 +11,16 @@ Nothing here runs a simulation: every function can be checked with numbers worke
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .settings import AffordanceSettings, DecisionSettings
 
 __all__ = ["TrialScore", "PoseScore", "joint_score", "link_score", "sitting_height", "contacts_ok",
-           "score_trial", "pose_score", "select_candidate", "sitting_quality", "decide",
+           "score_trial", "pose_score", "select_candidate", "sitting_quality", "decide", "explain",
            "CONTACT_LINKS"]
 
 #: Order of the contact counts in a trial record.
@@ -77,7 +79,7 @@ class PoseScore:
     inv_JL_sum: float
 
 
-def joint_score(q_res, q_key, weights, lo, hi) -> float:
+def joint_score(q_res: ArrayLike, q_key: ArrayLike, weights: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> float:
     """J = Σ w_i·|θ_res,i − θ_key,i|, with w_i tripled where θ_res,i − θ_key,i ∉ [lo_i, hi_i]."""
     d = np.asarray(q_res, float) - np.asarray(q_key, float)
     w = np.asarray(weights, float)
@@ -85,7 +87,7 @@ def joint_score(q_res, q_key, weights, lo, hi) -> float:
     return float(np.sum(np.where(outside, 3.0 * w, w) * np.abs(d)))
 
 
-def link_score(axes_res, axes_ref, weights, threefold: float) -> float:
+def link_score(axes_res: ArrayLike, axes_ref: ArrayLike, weights: ArrayLike, threefold: float) -> float:
     """L = Σ w_k·(1 − z_res,k·z_key,k), with w_k tripled where the term exceeds ``threefold``.
 
     ``axes_res`` and ``axes_ref`` are (4, 3) unit vectors (pelvis, chest, right, left thigh).
@@ -101,7 +103,7 @@ def sitting_height(right_thigh_z_m: float, left_thigh_z_m: float) -> float:
     return float(np.mean(vals)) if vals else 0.0
 
 
-def contacts_ok(counts, rule: str, P_thr: int) -> bool:
+def contacts_ok(counts: Sequence[int], rule: str, P_thr: int) -> bool:
     """The contact part of the correct-sitting test.
 
     ``counts`` = (head, chest, right thigh, left thigh, left arm, right arm) contact counts.
@@ -116,14 +118,15 @@ def contacts_ok(counts, rule: str, P_thr: int) -> bool:
     raise ValueError(f"unknown contact rule {rule!r}")
 
 
-def seat_depth(thigh_seat_depth_m) -> float:
+def seat_depth(thigh_seat_depth_m: Sequence[float | None]) -> float:
     """How far inside a seat both thighs rest: the smaller of the two thighs' depths (0 if none)."""
     vals = [d for d in thigh_seat_depth_m if d is not None and not math.isnan(d)]
     return float(min(vals)) if len(vals) == 2 else 0.0
 
 
-def score_trial(joint_positions, scored_axes, contact_counts, thigh_z_m, s: AffordanceSettings,
-                q_key, axes_ref, thigh_seat_depth_m=(math.inf, math.inf)) -> TrialScore:
+def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_counts: Sequence[int],
+                thigh_z_m: Sequence[float], s: AffordanceSettings, q_key: ArrayLike, axes_ref: ArrayLike,
+                thigh_seat_depth_m: Sequence[float] = (math.inf, math.inf)) -> TrialScore:
     """Score one trial's resultant configuration against C_key.
 
     Parameters
@@ -154,7 +157,7 @@ def score_trial(joint_positions, scored_axes, contact_counts, thigh_z_m, s: Affo
     return TrialScore(J=J, L=L, H_m=H, contacts=counts, correct=bool(correct))
 
 
-def pose_score(scores) -> PoseScore:
+def pose_score(scores: Iterable[TrialScore]) -> PoseScore:
     """Summarise the trials of one stable pose."""
     scores = list(scores)
     good = [t for t in scores if t.correct]
@@ -180,7 +183,7 @@ def ranking_value(p: PoseScore, height_mean: str) -> float:
     return p.N * h
 
 
-def select_candidate(pose_scores, height_mean: str = "all_trials") -> int | None:
+def select_candidate(pose_scores: Sequence[PoseScore | None], height_mean: str = "all_trials") -> int | None:
     """Index of the candidate functional pose: the largest N·H̄ among poses with N ≥ 1.
 
     Ties keep the earlier pose (discovery order).  ``None`` when no pose has a correct sitting.
@@ -219,3 +222,29 @@ def decide(S: float, N: int, d: DecisionSettings) -> bool:
     if d.rule == "reference":
         return True
     raise ValueError(f"unknown decision rule {d.rule!r}")
+
+
+def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
+    """The correct-sitting test, the candidate pose, S and the decision, as plain sentences
+    with the thresholds of ``a`` and ``d`` (what a report prints next to its numbers)."""
+    g = "{:g}".format
+    contacts = {
+        "paper": f"the head or chest and both thighs touch the object, with at least {a.P_thr} contact points "
+                 "on head, chest and thighs together",
+        "reference": f"both thighs touch the object, with at least {a.P_thr} contact points on head, chest, "
+                     "thighs and upper arms together (no back contact needed)",
+    }.get(a.contact_rule, a.contact_rule)
+    sitting = (f"A trial is a correct sitting when the joint score J < {g(a.J_thr)} rad, the link score "
+               f"L < {g(a.L_thr)}, the sitting height {g(a.H_min_m)} m < H < {g(a.H_max_m)} m, and {contacts}")
+    if a.min_seat_depth_m > 0:
+        sitting += f"; both thighs rest at least {g(a.min_seat_depth_m * 100)} cm inside the object's seat surface"
+    if a.contact_margin_m > 0:
+        sitting += f" (contact points counted within {g(a.contact_margin_m * 1000)} mm)"
+    height = "correct sittings" if d.candidate_height_mean == "correct_trials" else "trials"
+    candidate = (f"N counts a stable pose's correct sittings; the candidate functional pose is the one with "
+                 f"the largest N·H̄ (H̄ the mean sitting height of its {height}).")
+    quality = {"paper": "S = N·H̄²/(J̄·L̄) over the candidate's correct sittings (m²/rad)",
+               "reference": "S = Σ 1/(J·L) over the candidate's correct sittings"}.get(d.quality, d.quality)
+    rule = {"paper": f"It is a chair when N ≥ 1 and (S > {g(d.S_thr)} or N ≥ {d.N_thr}) and S > {g(d.s_thr)}·N.",
+            "reference": "It is a chair when N ≥ 1."}.get(d.rule, d.rule)
+    return [sitting + ".", candidate, f"Sitting quality {quality}.", rule]

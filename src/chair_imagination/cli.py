@@ -44,6 +44,12 @@ class ExecutorKind(str, Enum):
     ray = "ray"
 
 
+class RenderMode(str, Enum):
+    none = "none"
+    failures = "failures"
+    all = "all"
+
+
 #: The presets of :meth:`Settings.preset`, as the options' choices.
 Preset = Enum("Preset", {name.replace("-", "_"): name for name in PRESETS}, type=str)
 
@@ -211,7 +217,9 @@ def evaluate(
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice (default: the preset's, 0)."),
     timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
     limit: Optional[int] = typer.Option(None, "--limit", help="Only the first N objects."),
-    render: bool = typer.Option(False, "--render", help="Render every object into OUT/renders/ (for the report)."),
+    render: RenderMode = typer.Option("failures", "--render",
+                                      help="Which objects to render into OUT/renders/ for the report: failures "
+                                           "(every misclassified object; the default), all, or none."),
     executor: ExecutorKind = typer.Option(ExecutorKind.local, "--executor",
                                           help="local (forked processes) or ray (a Ray cluster; see docs/ray.md)."),
     address: Optional[str] = typer.Option(None, "--address",
@@ -246,7 +254,7 @@ def evaluate(
         # Ray prints its workers' crash notices on stdout: keep stdout for the summary.
         with contextlib.redirect_stdout(sys.stderr) if ex is not None else contextlib.nullcontext():
             metrics = run_evaluation(dataset, out, s, workers=workers or 1, timeout_s=timeout, executor=ex,
-                                     progress=True, limit=limit, render=render,
+                                     progress=True, limit=limit, render=render.value,
                                      notify=lambda message: typer.echo(message, err=True))
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))

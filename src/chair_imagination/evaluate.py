@@ -11,7 +11,8 @@ Output folder::
     run.json        settings and versions of the run (a rerun must use the same settings)
     metrics.json    compute_metrics() of all lines
     trials/         per-object trial scores (.npz) for ``calibrate``
-    renders/<id>/   per-object renders (with ``render=True``)
+    renders/<id>/   per-object renders (``render="failures"``: of every misclassified object;
+                    ``"all"``: of every object)
     pr_curve.png, per_category.png, report.html
 
 A rerun into the same folder skips the objects already there and never duplicates a line; a
@@ -31,7 +32,7 @@ import traceback
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -39,8 +40,11 @@ from .mesh import InputError
 from .metrics import compute_metrics
 from .settings import DEFAULT_PRESET, Settings
 
+if TYPE_CHECKING:
+    from .pipeline import Imagination
+
 __all__ = ["DatasetRow", "read_labels", "evaluate", "read_results", "ResultStore", "LocalExecutor",
-           "evaluate_one"]
+           "evaluate_one", "RENDER_MODES"]
 
 
 @dataclass(frozen=True)
@@ -89,13 +93,18 @@ def read_labels(dataset: str | os.PathLike) -> list[DatasetRow]:
 
 
 # ---------------------------------------------------------------------- one object
+#: Which objects ``evaluate`` renders: none, the misclassified ones, or all.
+RENDER_MODES = ("none", "failures", "all")
+
+
 def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = None,
-                 render_dir: str | None = None) -> dict:
+                 render_dir: str | None = None, render: str = "all") -> dict:
     """Classify one labelled object and return its result line (never raises for bad input).
 
     With ``trials_dir``, the per-trial scores go to ``trials_dir/<id>.npz``; with ``render_dir``,
     the renders of :func:`chair_imagination.render.render_imagination` go to
-    ``render_dir/<id>/`` and the line lists them under ``renders``.
+    ``render_dir/<id>/`` and the line lists them under ``renders``: for every object
+    (``render="all"``) or only where the verdict is not the label (``"failures"``).
     """
     from .pipeline import imagine
 
@@ -113,7 +122,8 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
     if trials_dir is not None or render_dir is not None:
         if trials_dir is not None:
             save_trials(im, Path(trials_dir) / (_safe_id(row.file) + ".npz"))
-        if render_dir is not None:
+        wrong = im.verdict.is_chair != (row.label == "chair")
+        if render_dir is not None and (render == "all" or (render == "failures" and wrong)):
             renders = _render(im, Path(render_dir) / _safe_id(row.file))
         verdict = im.verdict
     else:
@@ -147,7 +157,7 @@ def _peak_rss_mib() -> float | None:
         return None
 
 
-def save_trials(im, path: Path) -> None:
+def save_trials(im: "Imagination", path: Path) -> None:
     """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
     pose_idx, q, axes, counts, thigh_z, depth = [], [], [], [], [], []
     for o in im.outcomes:
@@ -329,19 +339,29 @@ def _child(fn, task, send) -> None:
 
 # ---------------------------------------------------------------------- the run
 def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: Settings | None = None, *,
-             workers: int = 1, timeout_s: float = 1800.0, executor=None, save_trial_scores: bool = True,
-             render: bool = False, progress: bool = False, limit: int | None = None,
-             notify: Callable[[str], None] | None = None) -> dict:
+             workers: int = 1, timeout_s: float = 1800.0, executor: Any = None, save_trial_scores: bool = True,
+             render: bool | str = False, progress: bool = False, limit: int | None = None,
+             notify: Callable[[str], None] | None = None, run_info: dict | None = None) -> dict:
     """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics.
 
     ``notify`` receives the messages a user should read before and after the run (files of
     labels.csv that do not exist, how many objects a resumed folder already holds).  Only one
     run at a time may write into ``out_dir``: a second one raises :class:`InputError`.
+    ``render``: one of :data:`RENDER_MODES` (True is "all", False "none").
+    ``metrics.json`` gets a ``run`` entry (dataset, times, preset, seed, workers, versions),
+    updated by ``run_info`` (e.g. a benchmark's environment check).
     """
+    import datetime as dt
+
+    started = dt.datetime.now(dt.timezone.utc)
+    t0 = time.perf_counter()
     from . import pipeline  # noqa: F401 - loaded before forking, so every worker runs the same code
 
     s = settings or Settings.preset(DEFAULT_PRESET)
     say = notify or (lambda message: None)
+    mode = {True: "all", False: "none"}.get(render, render) if isinstance(render, bool) else str(render)
+    if mode not in RENDER_MODES:
+        raise InputError(f"render must be one of {', '.join(RENDER_MODES)}, not {render!r}")
     rows = read_labels(dataset)
     if limit is not None:
         rows = rows[:limit]
@@ -364,13 +384,13 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
         elif n_done:
             say(f"{n_done}/{len(rows)} already done in {out}: running the other {len(todo)}")
         trials_dir = str(out / "trials") if save_trial_scores else None
-        render_dir = str(out / "renders") if render else None
+        render_dir = str(out / "renders") if mode != "none" else None
         # Parallelism is across objects here; each object runs its trials in its own process.
         s_obj = s.replace(workers=1)
         ex = executor or LocalExecutor(workers=workers, timeout_s=timeout_s)
 
         def run(row: DatasetRow) -> dict:
-            return evaluate_one(row, s_obj, trials_dir, render_dir)
+            return evaluate_one(row, s_obj, trials_dir, render_dir, mode)
 
         def failed(row: DatasetRow, why: str) -> dict:
             return {**_base_row(row), "error": f"{row.path}: {why}", "error_kind": "crash"}
@@ -391,6 +411,9 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
         metrics = compute_metrics(results)
         metrics["settings_preset"] = s.preset_name
         metrics["engine"] = s.engine
+        metrics["run"] = _run_meta(dataset, out, s, ex, workers, timeout_s, started, time.perf_counter() - t0,
+                                   n_run=len(todo), n_resumed=n_done)
+        metrics["run"].update(run_info or {})
         _atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1))
         try:
             from .report import write_report
@@ -399,6 +422,26 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
         except Exception as exc:  # noqa: BLE001 - plots must never lose the results
             (out / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
     return metrics
+
+
+def _run_meta(dataset, out: Path, s: Settings, ex, workers: int, timeout_s: float, started, wall_s: float,
+              n_run: int, n_resumed: int) -> dict:
+    """What the report and a reader of metrics.json need to know about how the run was made."""
+    import datetime as dt
+    import sys
+
+    from .pipeline import versions
+
+    return {
+        "dataset": str(Path(dataset).resolve()), "out": str(out.resolve()),
+        "started_utc": started.isoformat(timespec="seconds"),
+        "finished_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "wall_s": round(wall_s, 2), "objects_run": n_run, "objects_resumed": n_resumed,
+        "preset": s.preset_name, "engine": s.engine, "seed": s.seed,
+        "workers": getattr(ex, "workers", workers), "executor": type(ex).__name__, "timeout_s": timeout_s,
+        "command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else None,
+        "versions": versions(s.engine),
+    }
 
 
 def _base_row(row: DatasetRow) -> dict:

@@ -6,6 +6,7 @@ import os
 import platform
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import trimesh
@@ -51,8 +52,9 @@ class Imagination:
         self.__dict__.update(kw)
 
 
-def imagine(mesh_or_path, settings: Settings | None = None, *, units: str = "m", scale: float = 1.0,
-            name: str | None = None, keep: bool = False, progress=None):
+def imagine(mesh_or_path: str | os.PathLike | trimesh.Trimesh | trimesh.Scene, settings: Settings | None = None,
+            *, units: str = "m", scale: float = 1.0, name: str | None = None, keep: bool = False,
+            progress: Callable[[str, int, int], None] | None = None) -> Verdict | Imagination:
     """Decide whether an object is a chair by imagining sitting on it.
 
     Parameters

@@ -23,9 +23,11 @@ Files written by :func:`render_imagination`:
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -34,6 +36,9 @@ from scipy.spatial.transform import Rotation
 from . import agent as agent_mod
 from .physics import import_pybullet, make_world
 from .sitting import TrialSpec, run_trial, trial_placement, trial_world, yaw_of
+
+if TYPE_CHECKING:
+    from .pipeline import Imagination
 
 __all__ = ["render_imagination", "ShownTrial", "TrialRecording", "Frame", "choose_trial", "record_trial",
            "RenderOptions"]
@@ -849,7 +854,7 @@ def _save_gif(images: list, path: Path, frame_ms: int, max_bytes: int) -> None:
 
 
 # ---------------------------------------------------------------------- entry point
-def render_imagination(im, out_dir, options: RenderOptions | None = None) -> list[Path]:
+def render_imagination(im: "Imagination", out_dir: str | os.PathLike, options: RenderOptions | None = None) -> list[Path]:
     """Write the renders of one imagination into ``out_dir`` and return their paths.
 
     Parameters

@@ -12,13 +12,23 @@ import math
 import os
 import posixpath
 from pathlib import Path
+from typing import TYPE_CHECKING
 from urllib.parse import quote
+
+if TYPE_CHECKING:
+    from .settings import Settings
 
 __all__ = ["write_plots", "write_report", "summary_text"]
 
 
-def write_plots(metrics: dict, out_dir: Path) -> list[Path]:
-    """PR curve (sitting quality as the score) and per-category accuracy, as PNGs."""
+def write_plots(metrics: dict, out_dir: Path, rows: list[dict] | None = None,
+                settings: "Settings | None" = None) -> list[Path]:
+    """The report's figures, as PNGs in ``out_dir``.
+
+    ``pr_curve.png``: precision against recall with S as the score, and the verdicts' operating
+    point; ``sn_scatter.png`` (with ``rows``): every object's N and S by label and verdict, over
+    the region the decision rule of ``settings`` calls chair; ``per_category.png``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,36 +39,107 @@ def write_plots(metrics: dict, out_dir: Path) -> list[Path]:
     pr = metrics.get("pr_curve")
     if pr:
         fig, ax = plt.subplots(figsize=(4.5, 4))
-        ax.step(pr["recall"], pr["precision"], where="post")
+        ax.step(pr["recall"], pr["precision"], where="post", label="S as the score")
+        op = metrics.get("operating_point") or {}
+        if op.get("precision") is not None and op.get("recall") is not None:
+            ax.plot([op["recall"]], [op["precision"]], "o", color="tab:red", label="the verdicts")
+        if pr.get("chairs_zero_score"):
+            ax.axvline(max(pr["recall"]), color="0.6", lw=0.8, ls=":")
+            ax.text(max(pr["recall"]), 0.03, f" {pr['chairs_zero_score']} chairs with S = 0", fontsize=7,
+                    color="0.35", ha="right" if max(pr["recall"]) > 0.6 else "left")
         ax.set_xlabel("recall")
         ax.set_ylabel("precision")
         ax.set_xlim(0, 1.02)
         ax.set_ylim(0, 1.02)
-        ax.set_title(f"chair vs non-chair, AP = {metrics.get('average_precision', 0):.3f}")
+        ap = metrics.get("average_precision")
+        ax.set_title("chair vs non-chair" + (f", AP = {ap:.3f}" if ap is not None else ""))
+        ax.legend(loc="lower left", fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
         p = out_dir / "pr_curve.png"
         fig.savefig(p, dpi=100)
         plt.close(fig)
         files.append(p)
+    if rows and settings is not None:
+        p = _sn_scatter(plt, rows, settings, out_dir / "sn_scatter.png")
+        if p is not None:
+            files.append(p)
     cats = metrics.get("by_category") or {}
     if cats:
-        names = sorted(cats, key=lambda k: (cats[k]["label"] != "chair", k))
+        names = sorted(cats, key=lambda k: (_CATEGORY_ORDER.get(cats[k]["label"], 3), k))
         acc = [cats[k]["accuracy"] for k in names]
-        colors = ["tab:green" if cats[k]["label"] == "chair" else "tab:blue" for k in names]
+        colors = [_CATEGORY_COLOUR.get(cats[k]["label"], "tab:gray") for k in names]
         fig, ax = plt.subplots(figsize=(max(5, 0.22 * len(names) + 1.5), 3.6))
         ax.bar(range(len(names)), acc, color=colors)
+        # A category none of whose objects is right still gets a visible mark at 0.
+        zeros = [k for k, a in enumerate(acc) if a == 0]
+        ax.plot(zeros, [0.0] * len(zeros), "_", color="tab:red", ms=9, mew=3, clip_on=False)
         ax.set_xticks(range(len(names)))
         ax.set_xticklabels([f"{k} ({cats[k]['n']})" for k in names], rotation=75, fontsize=7, ha="right")
         ax.set_ylim(0, 1.05)
         ax.set_ylabel("accuracy")
-        ax.set_title("accuracy by category (green: chairs)")
+        ax.set_title("accuracy by category (green: chairs, blue: non-chairs, orange: both)", fontsize=9)
         fig.tight_layout()
         p = out_dir / "per_category.png"
         fig.savefig(p, dpi=100)
         plt.close(fig)
         files.append(p)
     return files
+
+
+_CATEGORY_ORDER = {"chair": 0, "mixed": 1, "non_chair": 2}
+_CATEGORY_COLOUR = {"chair": "tab:green", "mixed": "tab:orange", "non_chair": "tab:blue"}
+
+
+def _sn_scatter(plt, rows: list[dict], settings, path: Path) -> Path | None:
+    """N (x) and S (y, symlog) of every object with a verdict, over the rule's chair region."""
+    import numpy as np
+
+    from .affordance import decide
+
+    pts = [(int(r.get("correct_sittings") or 0), float(r.get("sitting_quality") or 0.0), r.get("label"),
+            bool(r.get("is_chair"))) for r in rows if not r.get("error")]
+    if not pts:
+        return None
+    N = np.array([p[0] for p in pts])
+    S = np.array([p[1] for p in pts])
+    n_max = max(10, int(N.max()) + 2)
+    s_max = max(50.0, float(S.max()) * 1.5)
+    fig, ax = plt.subplots(figsize=(5.2, 4))
+    gn = np.arange(0, n_max + 1)
+    edges = np.concatenate([[0.0], np.geomspace(1e-3, s_max * 1.01, 400)])
+    mid = 0.5 * (edges[:-1] + edges[1:])  # each cell takes the rule's answer at its middle
+    chair = np.array([[decide(float(sv), int(nv), settings.decision) for nv in gn] for sv in mid], float)
+    ax.pcolormesh(np.r_[gn - 0.5, n_max + 0.5], edges, chair, cmap="Greens", vmin=0, vmax=4,
+                  shading="flat", rasterized=True)
+    # Jitter N a little (seeded): many objects share an N.
+    jitter = np.random.default_rng(0).uniform(-0.18, 0.18, len(N))
+    for label, colour in (("chair", "tab:green"), ("non_chair", "tab:blue")):
+        for called, marker in ((True, "o"), (False, "s")):
+            k = [i for i, p in enumerate(pts) if p[2] == label and p[3] == called]
+            if not k:
+                continue
+            wrong = (label == "chair") != called
+            ax.scatter(N[k] + jitter[k], S[k], s=22, marker=marker, facecolor=colour if not wrong else "white",
+                       edgecolor="tab:red" if wrong else colour, linewidth=1.4 if wrong else 0.5,
+                       label=f"{label.replace('_', '-')}, called {'chair' if called else 'non-chair'} ({len(k)})",
+                       zorder=3)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlim(-0.7, n_max + 0.5)
+    ax.set_ylim(0, s_max)
+    ax.set_xlabel("N, correct sittings in the candidate pose")
+    ax.set_ylabel("S, sitting quality (m²/rad)")
+    ax.set_title("every object; shaded: the rule calls it chair", fontsize=9)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+    ax.grid(alpha=0.25)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
 
 
 def summary_text(metrics: dict) -> str:
@@ -69,18 +150,26 @@ def summary_text(metrics: dict) -> str:
     pose = metrics.get("pose") or {}
     t = metrics.get("time_s") or {}
     lines = [
-        f"objects: {metrics.get('n_objects', 0)} ({metrics.get('n_chairs', 0)} chairs), errors: {metrics.get('n_errors', 0)}",
+        f"objects: {metrics.get('n_objects', 0)} ({_plural(metrics.get('n_chairs', 0), 'chair')}), "
+        f"errors: {metrics.get('n_errors', 0)}",
         f"accuracy {f(metrics.get('accuracy'))}  precision {f(metrics.get('precision'))}  "
         f"recall {f(metrics.get('recall'))}  F1 {f(metrics.get('f1'))}  AP {f(metrics.get('average_precision'))}",
         f"functional pose: precision {f(pose.get('precision'))}  recall {f(pose.get('recall'))}  "
         f"(TP {pose.get('true_positives', 0)}, FP {pose.get('false_positives', 0)}, FN {pose.get('false_negatives', 0)})",
         f"time per object: median {f(t.get('median'), '{:.2f}')} s, p90 {f(t.get('p90'), '{:.2f}')} s",
     ]
+    oc = pose.get("over_called_chairs") or {}
+    if oc.get("n"):
+        lines.insert(3, f"functional pose of the {_plural(oc['n'], 'chair')} called chair: {oc['right']} right, "
+                        f"median error {oc['median_error_deg']:.1f}°, max {oc['max_error_deg']:.1f}°")
     wrong = [m for m in metrics.get("misclassified", [])]
     if wrong:
-        lines.append("misclassified: " + ", ".join(f"{Path(m['file']).name} ({m['category']}, "
-                                                   f"{'error' if m.get('error') else ('chair' if m['is_chair'] else 'non-chair')})"
-                                                   for m in wrong[:30]))
+        def one(m):
+            called = "error" if m.get("error") else ("called chair" if m["is_chair"] else "called non-chair")
+            return f"{Path(m['file']).name} ({', '.join(x for x in (m.get('category'), called) if x)})"
+
+        lines.append("misclassified: " + ", ".join(one(m) for m in wrong[:30])
+                     + (f" and {len(wrong) - 30} more" if len(wrong) > 30 else ""))
     return "\n".join(lines)
 
 
@@ -192,7 +281,8 @@ def _object_details(r: dict, renders: list[str], render_error: str | None) -> di
         "time_s": (r.get("timings_s") or {}).get("total"), "timings": r.get("timings_s"),
         "error": r.get("error"), "error_detail": r.get("error_detail"), "render_error": render_error,
         "renders": renders, "candidate": r.get("candidate_pose_index"), "best_trial": r.get("best_trial"),
-        "up": fp.get("up_in_mesh_frame"), "up_true": r.get("up_true"), "stable_poses": poses,
+        "up": fp.get("up_in_mesh_frame"), "up_true": r.get("up_true"), "pose_error_deg": _pose_error(r),
+        "stable_poses": poses,
         "warnings": r.get("warnings") or [],
         "hull_fidelity": (r.get("object") or {}).get("hull_fidelity"),
     }
@@ -203,18 +293,98 @@ def _metrics_table(metrics: dict) -> str:
         v = (src if src is not None else metrics).get(key)
         return "–" if v is None else (fmt.format(v) if isinstance(v, (int, float)) else html.escape(str(v)))
 
+    iv = metrics.get("intervals") or {}
+
+    def ci(key):
+        lo_hi = iv.get(key)
+        return f" <span class='ci'>[{lo_hi[0]:.2f}, {lo_hi[1]:.2f}]</span>" if lo_hi else ""
+
     pose = metrics.get("pose") or {}
+    oc = pose.get("over_called_chairs") or {}
     t = metrics.get("time_s") or {}
+    own = "–"
+    if oc.get("n"):
+        lo_hi = oc.get("interval")
+        own = (f"{oc['right']} of {oc['n']}" + (f" <span class='ci'>[{lo_hi[0]:.2f}, {lo_hi[1]:.2f}]</span>" if lo_hi else "")
+               + f"; error median {oc['median_error_deg']:.1f}°, max {oc['max_error_deg']:.1f}°")
     items = [
         ("objects", f("n_objects", "{}")),
         ("chairs / non-chairs", f"{f('n_chairs', '{}')} / {f('n_non_chairs', '{}')}"),
-        ("errors", f("n_errors", "{}")), ("accuracy", f("accuracy")), ("precision", f("precision")),
-        ("recall", f("recall")), ("F1", f("f1")), ("average precision (S as score)", f("average_precision")),
-        ("functional pose precision", f("precision", src=pose)), ("functional pose recall", f("recall", src=pose)),
+        ("errors (no verdict)", f("n_errors", "{}")), ("accuracy", f("accuracy") + ci("accuracy")),
+        ("precision", f("precision") + ci("precision")), ("recall", f("recall") + ci("recall")),
+        ("F1", f("f1")), ("average precision (S as score)", f("average_precision")),
+        ("functional pose precision (paper)", f("precision", src=pose) + ci("pose_precision")),
+        ("functional pose recall (paper)", f("recall", src=pose) + ci("pose_recall")),
+        ("functional pose right, of the chairs called chair", own),
         ("time per object (median / p90)", f"{f('median', '{:.2f}', t)} / {f('p90', '{:.2f}', t)} s"),
         ("preset / engine", f"{f('settings_preset', '{}')} / {f('engine', '{}')}"),
     ]
-    return "".join(f"<tr><th scope='row'>{html.escape(k)}</th><td>{v}</td></tr>" for k, v in items)
+    rows = "".join(f"<tr><th scope='row'>{html.escape(k)}</th><td>{v}</td></tr>" for k, v in items)
+    note = ("<p class='note'>[low, high]: 95 % Wilson intervals. The paper's pose precision counts every "
+            "non-chair called chair as a pose false positive; the row below it scores the pose alone.</p>"
+            if iv else "")
+    return f"<table class='metrics'>{rows}</table>{note}"
+
+
+def _run_section(metrics: dict, out_dir: Path) -> str:
+    """How the run was made (dataset, times, settings, versions) and links to its files."""
+    run = metrics.get("run") or {}
+    esc = html.escape
+    versions = run.get("versions") or {}
+    items = [
+        ("dataset", run.get("dataset")), ("command", run.get("command")),
+        ("started / finished (UTC)", " / ".join(x for x in (run.get("started_utc"), run.get("finished_utc")) if x) or None),
+        ("wall time", f"{run['wall_s']:.0f} s ({run.get('objects_run', 0)} objects run, "
+                      f"{run.get('objects_resumed', 0)} from an earlier run)" if run.get("wall_s") is not None else None),
+        ("preset, engine, seed", ", ".join(str(run[k]) for k in ("preset", "engine", "seed") if k in run) or None),
+        ("workers, executor, time limit", f"{run.get('workers')}, {run.get('executor')}, {run.get('timeout_s'):g} s"
+         if "workers" in run else None),
+        ("versions", ", ".join(f"{k} {v}" for k, v in versions.items() if k != "engine") or None),
+    ]
+    env = run.get("environment")
+    if env:
+        items.append(("environment", "as pinned in " + env["constraints"] if env.get("matches") else
+                      "differs from " + env["constraints"] + ": " + ", ".join(
+                          f"{k} {v.get('installed')} (pinned {v.get('pinned')})" for k, v in env["differs"].items())))
+    rows = "".join(f"<tr><th scope='row'>{esc(k)}</th><td>{esc(str(v))}</td></tr>" for k, v in items if v)
+    links = " · ".join(f"<a href='{_rel_url(out_dir / n, out_dir)}'>{esc(n)}</a>"
+                       for n in ("results.jsonl", "metrics.json", "run.json") if (out_dir / n).exists())
+    if not rows and not links:
+        return ""
+    return (f"<h2>Run</h2><table class='run'>{rows}</table>"
+            + (f"<p class='note'>files: {links}</p>" if links else ""))
+
+
+def _rule_section(settings) -> str:
+    """The decision rule written out with the run's thresholds."""
+    if settings is None:
+        return ""
+    from .affordance import explain
+
+    items = "".join(f"<li>{html.escape(x)}</li>" for x in explain(settings.affordance, settings.decision))
+    return (f"<h2>How an object is called chair</h2><ol class='rule'>{items}</ol>"
+            "<p class='note'>Each stable pose gets 54 sitting trials (18 yaws × 3 drop positions); the "
+            "objects' S and N are the candidate pose's. The S–N plot below shows every object against this "
+            "rule.</p>")
+
+
+def _run_settings(rows: list[dict], out_dir: Path):
+    """The run's Settings: from run.json, else from a result line (None if neither holds them)."""
+    from .settings import Settings
+
+    candidates = []
+    try:
+        candidates.append(json.loads((out_dir / "run.json").read_text()).get("settings"))
+    except (OSError, ValueError, AttributeError):
+        pass
+    candidates += [r.get("settings") for r in rows[:1]]
+    for c in candidates:
+        if isinstance(c, dict):
+            try:
+                return Settings.from_dict(c)
+            except Exception:  # noqa: BLE001 - a report of an older version's settings: no rule shown
+                continue
+    return None
 
 
 def _confusion_table(metrics: dict) -> str:
@@ -237,8 +407,14 @@ def _category_table(metrics: dict) -> str:
     cats = metrics.get("by_category") or {}
     if not cats:
         return ""
+
+    def label(v):
+        if v.get("label") == "mixed":
+            return f"both ({_plural(v.get('n_chairs', 0), 'chair')})"
+        return {"chair": "chair", "non_chair": "non-chair"}.get(v.get("label"), str(v.get("label")))
+
     rows = "".join(
-        f"<tr><td>{html.escape(k)}</td><td>{html.escape(str(v.get('label')))}</td><td>{v.get('n')}</td>"
+        f"<tr><td>{html.escape(k)}</td><td>{html.escape(label(v))}</td><td>{v.get('n')}</td>"
         f"<td>{v.get('called_chair')}</td><td>{v.get('accuracy', 0):.2f}</td></tr>" for k, v in cats.items())
     return ("<h3>By category</h3><table class='cats'><tr><th>category</th><th>label</th><th>n</th>"
             f"<th>called chair</th><th>accuracy</th></tr>{rows}</table>")
@@ -246,7 +422,8 @@ def _category_table(metrics: dict) -> str:
 
 _COLUMNS = (  # (header, sort type or "" for not sortable)
     ("render", ""), ("file", "str"), ("label", "str"), ("category", "str"), ("verdict", "str"),
-    ("result", "rank"), ("S", "num"), ("N", "num"), ("poses", "num"), ("hull fill", "num"), ("time s", "num"),
+    ("result", "rank"), ("S", "num"), ("N", "num"), ("pose err °", "num"), ("poses", "num"), ("hull fill", "num"),
+    ("time s", "num"),
 )
 
 
@@ -254,6 +431,15 @@ def _hull_fill(r: dict):
     """The share of the footprint the collision hulls fill (``object.hull_fidelity``), or None."""
     f = (r.get("object") or {}).get("hull_fidelity") or {}
     return f.get("filled_share")
+
+
+def _pose_error(r: dict):
+    """Degrees between the predicted and the true up vector, for an object with both."""
+    from .metrics import pose_error_deg
+
+    if r.get("error"):
+        return None
+    return pose_error_deg((r.get("functional_pose") or {}).get("up_in_mesh_frame"), r.get("up_true"))
 
 
 def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
@@ -276,6 +462,7 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
         P_txt, P_v = _num(len(r["stable_poses"]) if isinstance(r.get("stable_poses"), list) else None, "{}")
         T_txt, T_v = _num((r.get("timings_s") or {}).get("total"), "{:.1f}")
         F_txt, F_v = _num(_hull_fill(r), "{:.0%}")
+        E_txt, E_v = _num(_pose_error(r), "{:.1f}")
         file = str(r.get("file", ""))
         cells = [
             ("", thumb),
@@ -285,7 +472,7 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
             (str(r.get("category", "")), esc(str(r.get("category", "")))),
             (_verdict_of(r), esc(_verdict_of(r))),
             (str(_STATUS_RANK[status]), f"<span class='badge {status}'>{status}</span>"),
-            (S_v, S_txt), (N_v, N_txt), (P_v, P_txt), (F_v, F_txt), (T_v, T_txt),
+            (S_v, S_txt), (N_v, N_txt), (E_v, E_txt), (P_v, P_txt), (F_v, F_txt), (T_v, T_txt),
         ]
         tds = "".join(f"<td data-v='{esc(v)}'>{c}</td>" for v, c in cells)
         out.append(f"<tr class='st-{status}' data-i='{i}' tabindex='0'>{tds}</tr>")
@@ -296,7 +483,9 @@ _CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:1.2em 1.5em;color:#222}
 h1{margin:0 0 .3em}h2{margin:1.2em 0 .4em;font-size:1.2em}
 table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #d4d4d4;padding:3px 7px;text-align:left}
-th{background:#f3f3f3}.note{color:#666;font-size:12px;margin:.3em 0}
+th{background:#f3f3f3}.note{color:#666;font-size:12px;margin:.3em 0;max-width:60em}
+.ci{color:#777;font-size:11px}table.run td{font-family:ui-monospace,monospace;font-size:12px;word-break:break-all}
+ol.rule{max-width:60em;font-size:14px;margin:.3em 0}.cats-box{max-height:24em;overflow-y:auto}
 .top{display:flex;flex-wrap:wrap;gap:1.5em;align-items:flex-start}
 .plots{display:flex;flex-wrap:wrap;gap:.8em;margin-top:1em}.plots img{max-height:300px;border:1px solid #eee}
 table.confusion td{text-align:center;min-width:5em;font-weight:600}td.diag{background:#e3f3e3}td.off{background:#fbe4e4}
@@ -396,6 +585,7 @@ _JS = r"""
     }
     if (o.up) row('up (mesh frame)', o.up.map(function (v) { return fmt(v); }).join(', '));
     if (o.up_true) row('up (truth)', o.up_true.map(function (v) { return fmt(v); }).join(', '));
+    if (o.pose_error_deg !== null && o.pose_error_deg !== undefined) row('pose error', fmt(o.pose_error_deg) + '°');
     if (o.hull_fidelity) {
       var hf = o.hull_fidelity;
       row('hull fill', fmt(100 * hf.filled_share) + ' % of the footprint (' + fmt(hf.filled_m2) + ' m²; ' +
@@ -407,7 +597,7 @@ _JS = r"""
     if (o.error) panel.appendChild(el('pre', o.error + (o.error_detail ? '\n' + o.error_detail : '')));
     if (o.render_error) panel.appendChild(el('pre', 'render failed: ' + o.render_error));
     (o.warnings || []).forEach(function (w) { panel.appendChild(el('p', 'warning: ' + w, 'note')); });
-    if (!o.renders.length && !o.render_error) panel.appendChild(el('p', 'no renders (evaluate with --render)', 'note'));
+    if (!o.renders.length && !o.render_error) panel.appendChild(el('p', 'no renders (evaluate renders the misclassified objects; --render all renders every object)', 'note'));
     o.renders.forEach(function (url) {
       var fig = el('figure'), name = decodeURIComponent(url.split('/').pop());
       var media;
@@ -515,7 +705,8 @@ def write_report(rows: list[dict], metrics: dict, out_dir: Path) -> Path:
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    plots = write_plots(metrics, out_dir)
+    settings = _run_settings(rows, out_dir)
+    plots = write_plots(metrics, out_dir, rows, settings)
     esc = html.escape
     body_rows, details = _object_rows(rows, out_dir)
     n_err = sum(1 for d in details if d["status"] == "error")
@@ -533,10 +724,12 @@ def write_report(rows: list[dict], metrics: dict, out_dir: Path) -> Path:
 <h1>chair-imagination evaluation</h1>
 <div id="notice" role="alert"></div>
 <div class="top">
-<div><h2>Metrics</h2><table class="metrics">{_metrics_table(metrics)}</table></div>
-<div><h2>Confusion</h2>{_confusion_table(metrics)}{_category_table(metrics)}</div>
-<div class="plots">{plot_imgs}</div>
+<div><h2>Metrics</h2>{_metrics_table(metrics)}</div>
+<div><h2>Confusion</h2>{_confusion_table(metrics)}<div class="cats-box">{_category_table(metrics)}</div></div>
 </div>
+{_rule_section(settings)}
+<div class="plots">{plot_imgs}</div>
+{_run_section(metrics, out_dir)}
 <details><summary>summary text</summary><pre>{esc(summary_text(metrics))}</pre></details>
 <h2>Objects</h2>
 <p class="note">{len(details)} objects: {n_err} failed, {n_wrong} misclassified (listed first).

@@ -14,9 +14,12 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .preprocess import PreparedObject
 
 __all__ = ["Pose", "StablePoseReport", "Verdict", "pose_in_mesh_frame"]
 
@@ -100,7 +103,7 @@ class Verdict:
         return "\n".join(lines)
 
 
-def pose_in_mesh_frame(R_world_obb: np.ndarray, com_height_m: float, obj) -> Pose:
+def pose_in_mesh_frame(R_world_obb: np.ndarray, com_height_m: float, obj: "PreparedObject") -> Pose:
     """Express a world pose of the OBB frame as a pose of the input mesh.
 
     The object is placed with its OBB centre on the world z axis and its COM at ``com_height_m``.
