@@ -499,7 +499,7 @@ table.confusion td{text-align:center;min-width:5em;font-weight:600}td.diag{backg
 #objects tbody tr.selected{outline:3px solid #3a6fc4;background:#eaf1fb}
 tr.st-wrong{background:#fdeaea}tr.st-error{background:#fff1d6}
 img.thumb{width:96px;height:64px;display:block;object-fit:cover;object-position:50% 55%}.none{color:#aaa}
-.file{font-family:ui-monospace,monospace;font-size:12px;word-break:break-all}
+.file{font-family:ui-monospace,monospace;font-size:12px;word-break:break-all;display:inline-block;min-width:12em}
 .errmsg{color:#9a4a00;font-size:11px;max-width:40em}
 .badge{padding:0 6px;border-radius:8px;font-size:11px;font-weight:600}
 .badge.ok{background:#d8f0d8;color:#1e6b2a}.badge.wrong{background:#f7caca;color:#8a1c1c}
