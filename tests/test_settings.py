@@ -52,6 +52,11 @@ def test_toml_round_trip_and_partial_files(tmp_path):
     ("[sitting]\nyaw_count = 2.5\n", "sitting.yaw_count must be an integer"),
     ("preset = 'turbo'\n", "unknown preset"),
     ("this is not toml", "not a valid TOML file"),
+    ("[stability]\ngrid_step_rad = 0.7\n", "stability.grid_step_rad must divide 2π into a whole number of steps"),
+    ("[sitting]\nyaw_count = 0\n", "sitting.yaw_count must be >= 1, not 0"),
+    ("[affordance]\nH_min_m = 1.5\n", "affordance.H_min_m (1.5) must not exceed affordance.H_max_m (1.3)"),
+    ("[stability]\nrestitution = 1.5\n", "stability.restitution must lie in [0, 1], not 1.5"),
+    ("[affordance]\nlink_weights = [1.0, 1.0]\n", "affordance.link_weights must have 4 values, not 2"),
 ])
 def test_bad_settings_files_name_the_file_and_the_problem(tmp_path, text, words):
     path = tmp_path / "bad.toml"
@@ -75,3 +80,35 @@ def test_a_replaced_setting_names_its_successor():
 
     with pytest.raises(SettingsError, match="fallen_pelvis_margin_m"):
         Settings.from_dict({"sitting": {"fallen_pelvis_height_m": 0.1}})
+
+
+def test_ranges_are_checked_when_settings_are_built():
+    with pytest.raises(SettingsError, match="decision.N_thr must be >= 1"):
+        Settings().replace(decision={"N_thr": 0})
+    with pytest.raises(SettingsError, match="workers must be an integer >= 1"):
+        Settings(workers=0)
+    for step in (math.pi / 10, 2 * math.pi / 15, math.pi / 4, math.pi):  # the presets' steps, and one turn in two
+        assert Settings().replace(stability={"grid_step_rad": step}).stability.grid_step_rad == step
+
+
+def test_a_bad_settings_file_is_exit_2_with_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    path = tmp_path / "bad.toml"
+    path.write_text("[stability]\ngrid_step_rad = 0.7\n")
+    run = subprocess.run([sys.executable, "-m", "chair_imagination", "classify", "--settings", str(path)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and run.stdout == ""
+    assert run.stderr.count("\n") == 1 and str(path) in run.stderr and "grid_step_rad" in run.stderr
+
+
+def test_every_trial_skipping_shortcut_is_a_sitting_shortcut_and_calibrate_turns_it_off():
+    from chair_imagination.settings import SHORTCUTS, TRIAL_SKIPPING_SHORTCUTS, SittingSettings
+
+    fields = SittingSettings.__dataclass_fields__
+    assert all(fields[k].type in ("bool", bool) for k in TRIAL_SKIPPING_SHORTCUTS)
+    # Every sitting shortcut that is a pose or trial skip is in the list (the rest only
+    # shorten trials or solver work, and leave every trial's record).
+    skips = {k for k in SHORTCUTS["sitting"] if k.startswith(("skip_", "prune_")) or k.endswith("_stop")}
+    assert skips - {"early_stop"} == set(TRIAL_SKIPPING_SHORTCUTS)

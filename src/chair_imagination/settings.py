@@ -26,6 +26,8 @@ from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 import tomli_w
 
+from ._proc import to_jsonable
+
 __all__ = [
     "PreprocessSettings",
     "StabilitySettings",
@@ -37,11 +39,108 @@ __all__ = [
     "SettingsError",
     "PRESETS",
     "DEFAULT_PRESET",
+    "TRIAL_SKIPPING_SHORTCUTS",
 ]
 
 
 class SettingsError(ValueError):
     """A settings file or override names an unknown key or holds a bad value."""
+
+
+def _positive(v) -> bool:
+    return v > 0
+
+
+def _non_negative(v) -> bool:
+    return v >= 0
+
+
+def _at_least_one(v) -> bool:
+    return v >= 1
+
+
+def _unit_interval(v) -> bool:
+    return 0 <= v <= 1
+
+
+def _whole_turn(v) -> bool:
+    """A grid step that divides 2π into a whole number of steps (the orientation grid)."""
+    return 0 < v <= math.pi and abs(2 * math.pi / v - round(2 * math.pi / v)) < 1e-6
+
+
+_RULES = {  # check -> what the message says a value must be
+    _positive: "be > 0", _non_negative: "be >= 0", _at_least_one: "be >= 1", _unit_interval: "lie in [0, 1]",
+    _whole_turn: "divide 2π into a whole number of steps (e.g. π/10)",
+}
+
+#: Value ranges, checked whenever a settings object is built (scikit-learn's parameter
+#: constraints, here).  Types are checked when a file or an override is read (``_coerce``).
+_RANGES: dict[str, dict[str, object]] = {
+    "preprocess": {
+        **dict.fromkeys(("density_kg_m3", "coacd_threshold", "coacd_preprocess_resolution", "coacd_resolution",
+                         "coacd_mcts_iterations", "coacd_mcts_depth", "coacd_mcts_nodes", "vhacd_resolution",
+                         "decomposition_timeout_s", "refine_tol_m", "refine_open_m", "refine_min_area_m2",
+                         "simplify_above_faces", "simplify_target_faces", "min_extent_m", "max_extent_m"), _positive),
+        "max_hull_vertices": _at_least_one, "max_hulls": _at_least_one, "vhacd_min_voxel_m": _non_negative,
+    },
+    "stability": {
+        "grid_step_rad": _whole_turn,
+        **dict.fromkeys(("time_step_s", "pos_threshold_m", "rot_threshold_frobenius", "rot_threshold_rad",
+                         "equiv_threshold_frobenius", "equiv_threshold_rad", "equiv_z_threshold_m",
+                         "equiv_axis_threshold", "gravity_mps2"), _positive),
+        **dict.fromkeys(("max_steps", "window_steps", "solver_iterations"), _at_least_one),
+        **dict.fromkeys(("drop_clearance_m", "lateral_friction", "gravity_noise_mps2", "rest_poses"), _non_negative),
+        "restitution": _unit_interval,
+    },
+    "agent": {
+        **dict.fromkeys(("scale_at_ref", "scale_ref_extent_m", "scale_min", "scale_max", "mass_kg"), _positive),
+        "lateral_friction": _non_negative, "restitution": _unit_interval,
+    },
+    "sitting": {
+        **dict.fromkeys(("yaw_count", "position_count", "steps", "solver_iterations", "settle_window_steps"),
+                        _at_least_one),
+        **dict.fromkeys(("time_step_s", "gravity_mps2", "settle_base_speed_mps", "settle_joint_speed_rad_s",
+                         "tumbled_link_score"), _positive),
+        **dict.fromkeys(("sit_offset_fraction", "drop_height_m", "backrest_rise_m", "backrest_seat_ahead_m",
+                         "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps",
+                         "symmetry_tolerance_m"), _non_negative),
+    },
+    "affordance": {
+        **dict.fromkeys(("J_thr", "L_thr"), _positive),
+        **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m"), _non_negative),
+    },
+    "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
+}
+
+#: (section, field, length) of the per-joint and per-link vectors.
+_LENGTHS = (("affordance", "joint_weights", 18), ("affordance", "joint_threefold_lo", 18),
+            ("affordance", "joint_threefold_hi", 18), ("affordance", "link_weights", 4))
+
+#: (section, smaller, larger): pairs of bounds that must be ordered.
+_ORDERED = (("preprocess", "min_extent_m", "max_extent_m"), ("agent", "scale_min", "scale_max"),
+            ("affordance", "H_min_m", "H_max_m"), ("stability", "window_steps", "max_steps"),
+            ("preprocess", "simplify_target_faces", "simplify_above_faces"))
+
+
+def _check_ranges(section: str, obj) -> None:
+    """Raise :class:`SettingsError` naming the first value out of its range."""
+    for name, rule in _RANGES.get(section, {}).items():
+        value = getattr(obj, name, None)
+        if value is None or isinstance(value, bool):
+            continue
+        try:
+            ok = rule(value)
+        except TypeError:
+            continue  # a wrong type: reported by _coerce where it was read
+        if not ok:
+            raise SettingsError(f"{section}.{name} must {_RULES[rule]}, not {value!r}")
+    for sec, name, n in _LENGTHS:
+        if sec == section and len(getattr(obj, name)) != n:
+            raise SettingsError(f"{section}.{name} must have {n} values, not {len(getattr(obj, name))}")
+    for sec, lo, hi in _ORDERED:
+        if sec == section and not getattr(obj, lo) <= getattr(obj, hi):
+            raise SettingsError(f"{section}.{lo} ({getattr(obj, lo)!r}) must not exceed {section}.{hi} "
+                                f"({getattr(obj, hi)!r})")
 
 
 @dataclass(frozen=True)
@@ -125,6 +224,9 @@ class PreprocessSettings:
     cache_dir : str
         Cache folder; "" means ``$CHAIR_IMAGINATION_CACHE`` or ``~/.cache/chair-imagination``.
     """
+
+    def __post_init__(self) -> None:
+        _check_ranges("preprocess", self)
 
     density_kg_m3: float = 600.0
     decomposition: Literal["vhacd", "coacd", "convex_hull"] = "vhacd"
@@ -230,6 +332,9 @@ class StabilitySettings:
         to a yaw of π, and so drops to the same pose up to yaw (fast mode).
     """
 
+    def __post_init__(self) -> None:
+        _check_ranges("stability", self)
+
     grid_step_rad: float = math.pi / 10
     drop_clearance_m: float = 0.05
     time_step_s: float = 1.0 / 240.0
@@ -291,6 +396,9 @@ class AgentSettings:
     restitution : float
         Agent restitution (paper e_human = 0).
     """
+
+    def __post_init__(self) -> None:
+        _check_ranges("agent", self)
 
     scaling: Literal["object", "fixed"] = "object"
     scale_at_ref: float = 0.22
@@ -405,6 +513,9 @@ class SittingSettings:
         Hull vertices must lie within this distance of the mirrored/rotated hulls.
     """
 
+    def __post_init__(self) -> None:
+        _check_ranges("sitting", self)
+
     yaw_count: int = 18
     position_count: int = 3
     sit_offset_fraction: float = 0.1
@@ -479,6 +590,9 @@ class AffordanceSettings:
         (the code's effective rule: no back contact needed).
     """
 
+    def __post_init__(self) -> None:
+        _check_ranges("affordance", self)
+
     joint_weights: tuple[float, ...] = (
         0.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
         0.0, 0.0, 0.0, 0.5, 0.8, 0.5, 0.5, 0.8, 0.5,
@@ -529,6 +643,9 @@ class DecisionSettings:
         m²/rad per correct sitting (0.1).
     """
 
+    def __post_init__(self) -> None:
+        _check_ranges("decision", self)
+
     candidate_height_mean: Literal["all_trials", "correct_trials"] = "all_trials"
     quality: Literal["paper", "reference"] = "paper"
     rule: Literal["paper", "reference"] = "paper"
@@ -571,6 +688,12 @@ SHORTCUTS: dict[str, dict] = {
 }
 
 
+#: The sitting shortcuts that leave poses or trials unsimulated (``calibrate`` re-scores every
+#: trial of every pose, so it turns them all off).
+TRIAL_SKIPPING_SHORTCUTS = ("skip_low_poses", "prune_poses", "skip_unsupported_poses", "skip_narrow_poses",
+                            "futility_stop")
+
+
 def _merge(*parts: dict) -> dict:
     """Merge preset fragments section by section (later fragments win)."""
     out: dict = {}
@@ -611,6 +734,12 @@ class Settings:
     sitting: SittingSettings = field(default_factory=SittingSettings)
     affordance: AffordanceSettings = field(default_factory=AffordanceSettings)
     decision: DecisionSettings = field(default_factory=DecisionSettings)
+
+    def __post_init__(self) -> None:
+        if self.engine not in ("pybullet", "mujoco"):
+            raise SettingsError(f"engine must be 'pybullet' or 'mujoco', not {self.engine!r}")
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise SettingsError(f"workers must be an integer >= 1, not {self.workers!r}")
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -720,7 +849,7 @@ class Settings:
         """Plain nested dict (JSON-friendly: infinities become the strings "inf"/"-inf")."""
         d = dataclasses.asdict(self)
         d = {"preset": d.pop("preset_name"), **d}
-        return _jsonable(d)
+        return to_jsonable(d, inf="string")
 
     def to_toml(self, path: str | Path | None = None) -> str:
         """TOML text of all values; written to ``path`` when given."""
@@ -788,13 +917,3 @@ def _to_float(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SettingsError(f"{name} must be a number, not {value!r}")
     return float(value)
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float) and math.isinf(obj):
-        return "inf" if obj > 0 else "-inf"
-    return obj
