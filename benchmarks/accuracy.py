@@ -51,8 +51,8 @@ def split_view(messy: Path, split: str) -> Path:
 
 def main() -> None:
     from chair_imagination import Settings
-    from chair_imagination.evaluate import evaluate
-    from chair_imagination.report import summary_text
+    from chair_imagination.evaluation import evaluate
+    from chair_imagination.evaluation.report import summary_text
     from chair_imagination.synthetic import generate_dataset
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -76,7 +76,7 @@ def sets_from(names: list[str], dev: Path, messy: Path) -> list[tuple[str, Path]
 
 
 def main() -> None:
-    from chair_imagination.evaluate import LocalExecutor
+    from chair_imagination.evaluation import LocalExecutor
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sets", default="dev,soup,messy-tune,messy-test")

@@ -105,7 +105,7 @@ def summarise(results: list[dict], n_rot: int) -> tuple[str, dict]:
 
 
 def main() -> None:
-    from chair_imagination.evaluate import LocalExecutor
+    from chair_imagination.evaluation import LocalExecutor
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", type=Path, default=HERE.parent.parent / "shared" / "data" / "dev")

@@ -66,7 +66,7 @@ class _Timed:
 def run_one(dataset: Path, executor_name: str, workers: int, preset: str, work: Path, address: str | None,
             timeout_s: float) -> dict:
     from chair_imagination import Settings
-    from chair_imagination.evaluate import LocalExecutor, evaluate, read_results
+    from chair_imagination.evaluation import LocalExecutor, evaluate, read_results
 
     tag = f"{executor_name}-{workers}"
     out, cache = work / f"out-{tag}", work / f"cache-{tag}"
@@ -76,7 +76,7 @@ def run_one(dataset: Path, executor_name: str, workers: int, preset: str, work: 
     if executor_name == "local":
         ex = LocalExecutor(workers=workers, timeout_s=timeout_s)
     else:
-        from chair_imagination.ray_executor import RayExecutor
+        from chair_imagination.evaluation.ray import RayExecutor
 
         ex = RayExecutor(address, workers=workers, timeout_s=timeout_s)
     load0 = os.getloadavg()[0]

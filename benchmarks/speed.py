@@ -69,7 +69,7 @@ def mode_settings(mode: str, engine: str):
 
 
 def run_mode(subset: Path, preset: str, engine: str, workers: int, work: Path) -> dict:
-    from chair_imagination.evaluate import evaluate, read_results
+    from chair_imagination.evaluation import evaluate, read_results
 
     label = Path(preset).stem
     out = work / f"{label}-{engine}"
@@ -99,7 +99,7 @@ def summarise(run: dict, n: int) -> dict:
 
 
 def agreement(base: dict, other: dict) -> dict:
-    from chair_imagination.metrics import pose_correct
+    from chair_imagination.evaluation.metrics import pose_correct
 
     same_verdict = same_pose = chairs = 0
     differ = []

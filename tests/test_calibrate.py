@@ -3,7 +3,7 @@
 import numpy as np
 
 from chair_imagination.agent import C_KEY, link_reference_axes
-from chair_imagination.calibrate import ObjectTrials, calibrate_thresholds, rescore
+from chair_imagination.evaluation.calibrate import ObjectTrials, calibrate_thresholds, rescore
 from chair_imagination.settings import Settings
 
 KEY_AXES = link_reference_axes("key_configuration")

@@ -7,7 +7,6 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -52,7 +51,8 @@ def test_every_option_of_every_command_has_help():
 def test_cache_command_reports_and_clears_only_its_own_entries(tmp_path):
     cache = tmp_path / "cache"
     cache.mkdir()
-    mine = ["0123456789abcdef0123456789abcdef.npz", "fedcba9876543210fedcba9876543210-refined.npz", "tmpk2j3.tmp"]
+    mine = ["0123456789abcdef0123456789abcdef.npz", "fedcba9876543210fedcba9876543210-refined.npz", "tmpk2j3.tmp",
+            ".0123456789abcdef0123456789abcdef.npz.x1_9.tmp"]
     for name in mine:
         (cache / name).write_bytes(b"x" * 1000)
     (cache / "notes.txt").write_text("a user's file")
@@ -60,10 +60,10 @@ def test_cache_command_reports_and_clears_only_its_own_entries(tmp_path):
     env = {**os.environ, "CHAIR_IMAGINATION_CACHE": str(cache)}
     run = _cli("cache", env=env)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.strip() == f"{cache}: 3 decompositions, 0.0 MiB"
+    assert run.stdout.strip() == f"{cache}: 4 decompositions, 0.0 MiB"
     run = _cli("cache", "--clear", env=env)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.strip() == f"{cache}: deleted 3 decompositions (0.0 MiB)"
+    assert run.stdout.strip() == f"{cache}: deleted 4 decompositions (0.0 MiB)"
     assert sorted(p.name for p in cache.iterdir()) == ["0123.npz", "notes.txt"]
     run = _cli("cache", env={**os.environ, "CHAIR_IMAGINATION_CACHE": str(tmp_path / "absent")})
     assert run.returncode == 0 and run.stdout.strip().endswith(": 0 decompositions, 0.0 MiB")

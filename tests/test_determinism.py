@@ -103,7 +103,7 @@ def _evaluate(labels: Path, out: Path, workers: int, cache: Path) -> list[str]:
     run = subprocess.run([sys.executable, "-m", "chair_imagination.cli", "evaluate", str(labels), "--out", str(out),
                           "--preset", "ci", "--workers", str(workers)],
                          capture_output=True, text=True, timeout=600, env=_env(cache))
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == 3, run.stderr  # finished; the broken PLY got no verdict
     return (out / "results.jsonl").read_text().splitlines()
 
 
@@ -137,7 +137,7 @@ def test_evaluate_lines_are_identical_across_object_order_and_workers(tmp_path):
 
 def _order_free(metrics: dict) -> dict:
     """Metrics without measurements, their per-object lists sorted (they follow labels.csv's order)."""
-    m = {k: v for k, v in json.loads(json.dumps(metrics)).items() if not _measured(k)}
+    m = {k: v for k, v in json.loads(json.dumps(metrics)).items() if not _measured(k) and k != "run"}
     m["misclassified"] = sorted(m.get("misclassified", []), key=lambda r: r["file"])
     if m.get("pose"):
         m["pose"]["wrong_pose"] = sorted(m["pose"]["wrong_pose"])

@@ -7,8 +7,8 @@ import math
 import pytest
 
 from chair_imagination.affordance import explain
-from chair_imagination.metrics import compute_metrics, pose_error_deg, wilson_interval
-from chair_imagination.report import summary_text
+from chair_imagination.evaluation.metrics import compute_metrics, pose_error_deg, wilson_interval
+from chair_imagination.evaluation.report import summary_text
 from chair_imagination.settings import Settings
 
 

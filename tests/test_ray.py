@@ -25,8 +25,8 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from chair_imagination.evaluate import LocalExecutor, evaluate, read_results  # noqa: E402
-from chair_imagination.ray_executor import RayExecutor, _short, _WorldPool  # noqa: E402
+from chair_imagination.evaluation import LocalExecutor, evaluate, read_results  # noqa: E402
+from chair_imagination.evaluation.ray import RayExecutor, _short, _WorldPool  # noqa: E402
 from chair_imagination.settings import Settings  # noqa: E402
 from chair_imagination.synthetic import generate_dataset  # noqa: E402
 

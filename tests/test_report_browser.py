@@ -18,9 +18,9 @@ from pathlib import Path
 import pytest
 from PIL import Image, ImageDraw
 
-from chair_imagination.metrics import compute_metrics
+from chair_imagination.evaluation.metrics import compute_metrics
 from chair_imagination.settings import Settings
-from chair_imagination.report import write_report
+from chair_imagination.evaluation.report import write_report
 
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run", "--no-default-browser-check",

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from chair_imagination import evaluate as evaluate_mod
-from chair_imagination.evaluate import LocalExecutor
+from chair_imagination.evaluation import run as evaluate_mod
+from chair_imagination.evaluation import LocalExecutor
 from chair_imagination.settings import Settings
 from chair_imagination.synthetic import make_object
 
@@ -124,7 +124,8 @@ def comparable(row: dict) -> dict:
 
 
 def comparable_metrics(metrics: dict) -> dict:
-    return {k: v for k, v in metrics.items() if not _measured(k)}
+    """Metrics without the run's own record (times, paths, how many objects ran this time)."""
+    return {k: v for k, v in metrics.items() if not _measured(k) and k != "run"}
 
 
 # ---------------------------------------------------------------------- containment
@@ -184,13 +185,13 @@ def test_evaluate_records_bad_input_crash_and_timeout_and_goes_on(tmp_path, monk
     write_dataset(tmp_path / "data", objects)
     real = evaluate_mod.evaluate_one
 
-    def patched(row, settings, trials_dir=None, render_dir=None):
+    def patched(row, settings, trials_dir=None, render_dir=None, render="all"):
         if row.file.endswith("segfault.obj"):  # what a crash in the physics engine's C code looks like
             faulthandler.disable()
             os.kill(os.getpid(), signal.SIGSEGV)
         if row.file.endswith("hang.obj"):
             time.sleep(3600)
-        return real(row, settings, trials_dir, render_dir)
+        return real(row, settings, trials_dir, render_dir, render)
 
     monkeypatch.setattr(evaluate_mod, "evaluate_one", patched)
     out = tmp_path / "out"

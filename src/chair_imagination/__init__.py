@@ -9,11 +9,10 @@ Articulated Human Body" (Wu, Misra, Chirikjian, ICRA 2020)::
     print(verdict.is_chair, verdict.functional_pose)
 """
 
-__version__ = "0.1.0"
-
-from .mesh import InputError, load_mesh  # noqa: E402
-from .settings import Settings, SettingsError  # noqa: E402
-from .verdict import Verdict  # noqa: E402
-from .pipeline import imagine  # noqa: E402
+from ._version import __version__
+from .mesh import InputError, load_mesh
+from .pipeline import imagine
+from .settings import Settings, SettingsError
+from .verdict import Verdict
 
 __all__ = ["imagine", "Settings", "SettingsError", "Verdict", "InputError", "load_mesh", "__version__"]

@@ -21,7 +21,8 @@ from .settings import AffordanceSettings, DecisionSettings
 
 __all__ = ["TrialScore", "PoseScore", "joint_score", "link_score", "sitting_height", "contacts_ok",
            "score_trial", "pose_score", "select_candidate", "sitting_quality", "decide", "explain",
-           "CONTACT_LINKS"]
+           "joint_scores", "link_scores", "sitting_heights", "contacts_ok_all", "seat_depths", "correct_sittings",
+           "summarise_pose", "decide_all", "CONTACT_LINKS"]
 
 #: Order of the contact counts in a trial record.
 CONTACT_LINKS = ("head", "chest", "right_thigh", "left_thigh", "left_arm", "right_arm")
@@ -79,49 +80,118 @@ class PoseScore:
     inv_JL_sum: float
 
 
-def joint_score(q_res: ArrayLike, q_key: ArrayLike, weights: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> float:
-    """J = Σ w_i·|θ_res,i − θ_key,i|, with w_i tripled where θ_res,i − θ_key,i ∉ [lo_i, hi_i]."""
-    d = np.asarray(q_res, float) - np.asarray(q_key, float)
+# ---------------------------------------------------------------------- trials, vectorised
+# One implementation of every rule, over arrays of trials (the pipeline scores one pose's
+# trials at a time, ``calibrate`` re-scores thousands); the scalar functions below call these
+# with one row.
+
+
+def joint_scores(q_res: ArrayLike, q_key: ArrayLike, weights: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> np.ndarray:
+    """J (n,) of joint angles ``q_res`` (n, 18) rad: Σ w_i·|θ_res,i − θ_key,i|, with w_i tripled
+    where θ_res,i − θ_key,i ∉ [lo_i, hi_i]."""
+    d = np.asarray(q_res, float) - np.asarray(q_key, float)[None, :]
     w = np.asarray(weights, float)
     outside = (d < np.asarray(lo, float)) | (d > np.asarray(hi, float))
-    return float(np.sum(np.where(outside, 3.0 * w, w) * np.abs(d)))
+    return np.sum(np.where(outside, 3.0 * w, w) * np.abs(d), axis=1)
 
 
-def link_score(axes_res: ArrayLike, axes_ref: ArrayLike, weights: ArrayLike, threefold: float) -> float:
-    """L = Σ w_k·(1 − z_res,k·z_key,k), with w_k tripled where the term exceeds ``threefold``.
-
-    ``axes_res`` and ``axes_ref`` are (4, 3) unit vectors (pelvis, chest, right, left thigh).
-    """
-    terms = 1.0 - np.einsum("ij,ij->i", np.asarray(axes_res, float), np.asarray(axes_ref, float))
+def link_scores(axes_res: ArrayLike, axes_ref: ArrayLike, weights: ArrayLike, threefold: float) -> np.ndarray:
+    """L (n,) of scored link axes ``axes_res`` (n, 4, 3) (pelvis, chest, right, left thigh;
+    unit vectors) against ``axes_ref`` (4, 3): Σ w_k·(1 − z_res,k·z_key,k), with w_k tripled
+    where the term exceeds ``threefold``."""
+    terms = 1.0 - np.einsum("tij,ij->ti", np.asarray(axes_res, float), np.asarray(axes_ref, float))
     w = np.asarray(weights, float)
-    return float(np.sum(np.where(terms > threefold, 3.0 * w, w) * terms))
+    return np.sum(np.where(terms > threefold, 3.0 * w, w) * terms, axis=1)
 
 
-def sitting_height(right_thigh_z_m: float, left_thigh_z_m: float) -> float:
-    """H: mean of the two thighs' mean contact heights; one thigh alone if only it touches; 0 if none."""
-    vals = [z for z in (right_thigh_z_m, left_thigh_z_m) if z is not None and not math.isnan(z)]
-    return float(np.mean(vals)) if vals else 0.0
+def sitting_heights(thigh_z_m: ArrayLike) -> np.ndarray:
+    """H (n,) m from the two thighs' mean contact heights (n, 2) (NaN where a thigh does not
+    touch): their mean, the one thigh that touches, or 0."""
+    z = np.asarray(thigh_z_m, float).reshape(-1, 2)
+    have = ~np.isnan(z)
+    both = (z[:, 0] + z[:, 1]) / 2.0
+    one = np.where(have[:, 0], z[:, 0], np.where(have[:, 1], z[:, 1], 0.0))
+    return np.where(have.all(axis=1), both, one)
 
 
-def contacts_ok(counts: Sequence[int], rule: str, P_thr: int) -> bool:
-    """The contact part of the correct-sitting test.
-
-    ``counts`` = (head, chest, right thigh, left thigh, left arm, right arm) contact counts.
-    "paper": (P_H + P_C)·P_LT·P_RT > 0 and P_H + P_C + P_LT + P_RT ≥ P_thr.
-    "reference": P_LT·P_RT > 0 and the total with both upper arms ≥ P_thr.
-    """
-    head, chest, rt, lt, la, ra = (int(c) for c in counts)
+def contacts_ok_all(counts: ArrayLike, rule: str, P_thr: int) -> np.ndarray:
+    """The contact part of the correct-sitting test for counts (n, 6) (head, chest, right
+    thigh, left thigh, left arm, right arm).  "paper": (P_H + P_C)·P_LT·P_RT > 0 and
+    P_H + P_C + P_LT + P_RT ≥ P_thr.  "reference": P_LT·P_RT > 0 and the total with both upper
+    arms ≥ P_thr."""
+    c = np.asarray(counts, np.int64).reshape(-1, 6)
+    head, chest, rt, lt, la, ra = (c[:, k] for k in range(6))
     if rule == "paper":
-        return (head + chest) * lt * rt > 0 and head + chest + lt + rt >= P_thr
+        return ((head + chest) * lt * rt > 0) & (head + chest + lt + rt >= P_thr)
     if rule == "reference":
-        return lt * rt > 0 and head + chest + lt + rt + la + ra >= P_thr
+        return (lt * rt > 0) & (head + chest + lt + rt + la + ra >= P_thr)
     raise ValueError(f"unknown contact rule {rule!r}")
 
 
+def seat_depths(thigh_seat_depth_m: ArrayLike) -> np.ndarray:
+    """How far inside a seat both thighs rest (n,) m: the smaller of the two depths (n, 2), 0
+    where a thigh's depth is unknown (NaN)."""
+    d = np.asarray(thigh_seat_depth_m, float).reshape(-1, 2)
+    known = ~np.isnan(d)
+    return np.where(known.all(axis=1), np.min(np.where(known, d, 0.0), axis=1), 0.0)
+
+
+def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: ArrayLike, s: AffordanceSettings,
+                     thigh_seat_depth_m: ArrayLike | None = None) -> np.ndarray:
+    """Which trials (n,) are correct sittings: J < J_thr, L < L_thr, H_min < H < H_max, the
+    contact rule, and (when ``s.min_seat_depth_m`` > 0) both thighs that far inside the seat."""
+    ok = (J < s.J_thr) & (L < s.L_thr) & (H_m > s.H_min_m) & (H_m < s.H_max_m) & contacts_ok_all(
+        counts, s.contact_rule, s.P_thr)
+    if s.min_seat_depth_m > 0 and thigh_seat_depth_m is not None:
+        ok &= seat_depths(thigh_seat_depth_m) >= s.min_seat_depth_m
+    return ok
+
+
+def summarise_pose(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, correct: np.ndarray) -> PoseScore:
+    """N, H̄, J̄, L̄ and Σ 1/(J·L) of one pose's trials (arrays (n,))."""
+    correct = np.asarray(correct, bool)
+    n = int(correct.sum())
+    h_all = float(np.mean(H_m)) if len(H_m) else 0.0
+    if n:
+        g_J, g_L = np.asarray(J)[correct], np.asarray(L)[correct]
+        h_ok = float(np.mean(np.asarray(H_m)[correct]))
+        j_ok = float(np.mean(g_J))
+        l_ok = float(np.mean(g_L))
+        # In trial order, as a Python sum: the same S whichever caller summarises.
+        inv = float(sum(1.0 / max(j * l, 1e-12) for j, l in zip(g_J.tolist(), g_L.tolist())))
+    else:
+        h_ok = j_ok = l_ok = float("nan")
+        inv = 0.0
+    return PoseScore(N=n, n_trials=len(H_m), H_mean_all_m=h_all, H_mean_correct_m=h_ok,
+                     J_mean=j_ok, L_mean=l_ok, inv_JL_sum=inv)
+
+
+# ---------------------------------------------------------------------- one trial
+def joint_score(q_res: ArrayLike, q_key: ArrayLike, weights: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> float:
+    """J of one trial (see :func:`joint_scores`)."""
+    return float(joint_scores(np.asarray(q_res, float)[None, :], q_key, weights, lo, hi)[0])
+
+
+def link_score(axes_res: ArrayLike, axes_ref: ArrayLike, weights: ArrayLike, threefold: float) -> float:
+    """L of one trial; ``axes_res`` (4, 3) (see :func:`link_scores`)."""
+    return float(link_scores(np.asarray(axes_res, float)[None], axes_ref, weights, threefold)[0])
+
+
+def sitting_height(right_thigh_z_m: float | None, left_thigh_z_m: float | None) -> float:
+    """H of one trial (see :func:`sitting_heights`; None counts as no contact)."""
+    z = [math.nan if v is None else float(v) for v in (right_thigh_z_m, left_thigh_z_m)]
+    return float(sitting_heights([z])[0])
+
+
+def contacts_ok(counts: Sequence[int], rule: str, P_thr: int) -> bool:
+    """The contact test of one trial (see :func:`contacts_ok_all`)."""
+    return bool(contacts_ok_all([list(counts)], rule, P_thr)[0])
+
+
 def seat_depth(thigh_seat_depth_m: Sequence[float | None]) -> float:
-    """How far inside a seat both thighs rest: the smaller of the two thighs' depths (0 if none)."""
-    vals = [d for d in thigh_seat_depth_m if d is not None and not math.isnan(d)]
-    return float(min(vals)) if len(vals) == 2 else 0.0
+    """Seat depth of one trial (see :func:`seat_depths`; None counts as unknown)."""
+    d = [math.nan if v is None else float(v) for v in thigh_seat_depth_m]
+    return float(seat_depths([d])[0])
 
 
 def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_counts: Sequence[int],
@@ -151,28 +221,16 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
     L = link_score(scored_axes, axes_ref, s.link_weights, s.link_threefold)
     H = sitting_height(*thigh_z_m)
     counts = tuple(int(c) for c in contact_counts)
-    correct = (J < s.J_thr and L < s.L_thr and s.H_min_m < H < s.H_max_m
-               and contacts_ok(counts, s.contact_rule, s.P_thr)
-               and (s.min_seat_depth_m <= 0 or seat_depth(thigh_seat_depth_m) >= s.min_seat_depth_m))
+    depth = [math.nan if v is None else float(v) for v in thigh_seat_depth_m]
+    correct = correct_sittings(np.array([J]), np.array([L]), np.array([H]), [counts], s, [depth])[0]
     return TrialScore(J=J, L=L, H_m=H, contacts=counts, correct=bool(correct))
 
 
 def pose_score(scores: Iterable[TrialScore]) -> PoseScore:
-    """Summarise the trials of one stable pose."""
+    """Summarise the trials of one stable pose (see :func:`summarise_pose`)."""
     scores = list(scores)
-    good = [t for t in scores if t.correct]
-    n = len(good)
-    h_all = float(np.mean([t.H_m for t in scores])) if scores else 0.0
-    if n:
-        h_ok = float(np.mean([t.H_m for t in good]))
-        j_ok = float(np.mean([t.J for t in good]))
-        l_ok = float(np.mean([t.L for t in good]))
-        inv = float(sum(1.0 / max(t.J * t.L, 1e-12) for t in good))
-    else:
-        h_ok = j_ok = l_ok = float("nan")
-        inv = 0.0
-    return PoseScore(N=n, n_trials=len(scores), H_mean_all_m=h_all, H_mean_correct_m=h_ok,
-                     J_mean=j_ok, L_mean=l_ok, inv_JL_sum=inv)
+    return summarise_pose(np.array([t.J for t in scores], float), np.array([t.L for t in scores], float),
+                          np.array([t.H_m for t in scores], float), np.array([t.correct for t in scores], bool))
 
 
 def ranking_value(p: PoseScore, height_mean: str) -> float:
@@ -210,18 +268,26 @@ def sitting_quality(p: PoseScore | None, kind: str = "paper") -> float:
     raise ValueError(f"unknown sitting quality {kind!r}")
 
 
-def decide(S: float, N: int, d: DecisionSettings) -> bool:
-    """Chair or not, from the candidate's sitting quality S and correct sittings N.
+def decide_all(S: ArrayLike, N: ArrayLike, rule: str, S_thr: ArrayLike, N_thr: ArrayLike,
+               s_thr: ArrayLike) -> np.ndarray:
+    """Chair or not for arrays of S and N under arrays of thresholds (numpy broadcasting; the
+    threshold search of ``calibrate`` decides every object under every grid point at once).
 
-    "paper": ((S > S_thr) or (N ≥ N_thr)) and (S > s_thr·N).  "reference": N ≥ 1.
+    "paper": N ≥ 1 and ((S > S_thr) or (N ≥ N_thr)) and (S > s_thr·N).  "reference": N ≥ 1.
     """
-    if N <= 0:
-        return False
-    if d.rule == "paper":
-        return bool((S > d.S_thr or N >= d.N_thr) and S > d.s_thr * N)
-    if d.rule == "reference":
-        return True
-    raise ValueError(f"unknown decision rule {d.rule!r}")
+    S, N = np.asarray(S, float), np.asarray(N)
+    if rule == "paper":
+        return (N > 0) & ((S > np.asarray(S_thr)) | (N >= np.asarray(N_thr))) & (S > np.asarray(s_thr) * N)
+    if rule == "reference":
+        return np.broadcast_to(N > 0, np.broadcast_shapes(S.shape, N.shape, np.shape(S_thr), np.shape(N_thr),
+                                                          np.shape(s_thr))).copy()
+    raise ValueError(f"unknown decision rule {rule!r}")
+
+
+def decide(S: float, N: int, d: DecisionSettings) -> bool:
+    """Chair or not, from the candidate's sitting quality S and correct sittings N (see
+    :func:`decide_all`)."""
+    return bool(decide_all(S, N, d.rule, d.S_thr, d.N_thr, d.s_thr))
 
 
 def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:

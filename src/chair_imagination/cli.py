@@ -59,7 +59,7 @@ _PRESET_HELP = (f"Settings preset (default {DEFAULT_PRESET}; paper = Settings(),
 
 def _version(value: bool) -> None:
     if value:
-        from . import __version__
+        from ._version import __version__
         from .pipeline import versions
 
         v = versions("mujoco")
@@ -234,15 +234,15 @@ def evaluate(
     _reserve_stdout()
     import contextlib
 
-    from .evaluate import evaluate as run_evaluation
+    from .evaluation import evaluate as run_evaluation
     from .mesh import InputError
-    from .report import summary_text
+    from .evaluation.report import summary_text
     from .settings import SettingsError
 
     ex = None
     if executor is ExecutorKind.ray:
         try:
-            from .ray_executor import RayExecutor
+            from .evaluation.ray import RayExecutor
 
             ex = RayExecutor(address, workers=workers, timeout_s=timeout)
         except ImportError as exc:
@@ -278,7 +278,7 @@ def calibrate(
 ):
     """Tune the sitting-model and decision thresholds on a labelled training set."""
     _reserve_stdout()
-    from .calibrate import calibrate as run_calibration
+    from .evaluation.calibrate import calibrate as run_calibration
     from .mesh import InputError
     from .settings import SettingsError
 

@@ -6,12 +6,14 @@ import os
 import platform
 import time
 from pathlib import Path
-from typing import Callable
+from dataclasses import dataclass
+from typing import Any, Callable, Literal, Union, overload
 
 import numpy as np
 import trimesh
 
-from . import __version__, affordance
+from . import affordance
+from ._version import __version__
 from .agent import build_agent
 from .mesh import InputError, _as_single_mesh as as_single_mesh, load_mesh, validate_mesh
 from .physics import make_world
@@ -41,18 +43,56 @@ def versions(engine: str = "pybullet") -> dict:
     return out
 
 
+@dataclass(frozen=True)
 class Imagination:
-    """Everything computed for one object (kept for renders and diagnostics).
+    """Everything computed for one object, for renders and diagnostics (``imagine(keep=True)``).
 
-    Attributes: ``obj`` (PreparedObject), ``poses`` (list of StablePose), ``drops``,
-    ``agent`` (AgentModel), ``outcomes`` (list of PoseOutcome), ``verdict`` (Verdict).
+    Attributes
+    ----------
+    verdict : Verdict
+        What ``imagine`` returns without ``keep``.
+    obj : PreparedObject
+        The preprocessed object (OBB frame, hulls, mass properties).
+    mesh : trimesh.Trimesh
+        The input mesh as loaded (metres, file frame).
+    poses : list of StablePose
+        Its distinct stable poses, in discovery order.
+    drops : list
+        Every drop of the stability stage.
+    agent : AgentModel
+        The body, sized for this object.
+    outcomes : list of PoseOutcome
+        The sitting trials and scores of every stable pose.
+    settings : Settings
+        The settings it was computed with.
     """
 
-    def __init__(self, **kw):
-        self.__dict__.update(kw)
+    verdict: Verdict
+    obj: Any
+    mesh: trimesh.Trimesh
+    poses: list
+    drops: list
+    agent: Any
+    outcomes: list
+    settings: Settings
 
 
-def imagine(mesh_or_path: str | os.PathLike | trimesh.Trimesh | trimesh.Scene, settings: Settings | None = None,
+MeshInput = Union[str, os.PathLike, trimesh.Trimesh, trimesh.Scene]
+
+
+@overload
+def imagine(mesh_or_path: MeshInput, settings: Settings | None = None, *, units: str = "m", scale: float = 1.0,
+            name: str | None = None, keep: Literal[False] = False,
+            progress: Callable[[str, int, int], None] | None = None) -> Verdict: ...
+
+
+@overload
+def imagine(mesh_or_path: MeshInput, settings: Settings | None = None, *, units: str = "m", scale: float = 1.0,
+            name: str | None = None, keep: Literal[True],
+            progress: Callable[[str, int, int], None] | None = None) -> Imagination: ...
+
+
+def imagine(mesh_or_path: MeshInput, settings: Settings | None = None,
             *, units: str = "m", scale: float = 1.0, name: str | None = None, keep: bool = False,
             progress: Callable[[str, int, int], None] | None = None) -> Verdict | Imagination:
     """Decide whether an object is a chair by imagining sitting on it.

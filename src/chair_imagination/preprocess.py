@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import json
 import math
 import logging
@@ -47,6 +48,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from .mesh import InputError
+from ._proc import atomic_write_bytes, die_with_parent, quiet_stdout
 from .settings import PreprocessSettings
 
 __all__ = ["PreparedObject", "prepare", "obb_transform", "decompose", "mass_properties",
@@ -619,16 +621,13 @@ def vhacd_voxels(extents_m, s: PreprocessSettings) -> int:
 
 
 def _vhacd(vertices, faces, s: PreprocessSettings):
-    from .physics import import_pybullet
-
-    pybullet = import_pybullet()
+    from .physics.bullet import vhacd
 
     voxels = vhacd_voxels(np.ptp(np.asarray(vertices, float), axis=0), s)
     with tempfile.TemporaryDirectory(prefix="chair-vhacd-") as d:
         src, dst, log = (os.path.join(d, n) for n in ("in.obj", "out.obj", "log.txt"))
         trimesh.Trimesh(vertices, faces, process=False).export(src)
-        pybullet.vhacd(src, dst, log, resolution=voxels, concavity=0.0025,
-                       maxNumVerticesPerCH=int(s.max_hull_vertices), minVolumePerCH=0.0001)
+        vhacd(src, dst, log, resolution=voxels, max_vertices_per_hull=s.max_hull_vertices)
         return _read_obj_objects(dst)
 
 
@@ -686,9 +685,8 @@ def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
 
     def child():
         try:
-            _die_with_parent()
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
+            die_with_parent()
+            quiet_stdout()
             send.send(("ok", fn(*args)))
         except BaseException as exc:  # noqa: BLE001 - reported to the parent
             send.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -717,17 +715,6 @@ def _isolated(fn, *args, name: str, timeout_s: float = 600.0):
     if status != "ok":
         raise InputError(f"{name}: convex decomposition failed ({payload})")
     return payload
-
-
-def _die_with_parent() -> None:
-    """Linux: the kernel kills this child when its parent dies (no orphaned decomposers)."""
-    try:
-        import ctypes
-        import signal
-
-        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-    except Exception:  # pragma: no cover - not Linux
-        pass
 
 
 # ---------------------------------------------------------------------- mass properties
@@ -791,8 +778,10 @@ def cache_dir(s: PreprocessSettings) -> Path:
 
 
 #: Names of the cache's own files: decompositions (``<key>.npz``), refined or measured hulls
-#: (``<key>-refined.npz``, ``<key>-measured.npz``) and the temporary files of a killed write.
-_CACHE_ENTRY = re.compile(r"^(?:[0-9a-f]{32}(?:-refined|-measured)?\.npz|tmp[^/]*\.tmp)$")
+#: (``<key>-refined.npz``, ``<key>-measured.npz``) and the temporary files of a killed write
+#: (``.<entry>.<random>.tmp``; ``tmp<random>.tmp`` before 2026-12-17).
+_ENTRY = r"[0-9a-f]{32}(?:-refined|-measured)?\.npz"
+_CACHE_ENTRY = re.compile(rf"^(?:{_ENTRY}|\.{_ENTRY}\.\w+\.tmp|tmp\w*\.tmp)$")
 
 
 def cache_entries(folder: Path) -> list[Path]:
@@ -824,13 +813,10 @@ def _write_hulls(path: Path, hulls, method: str) -> None:
     for i, (v, f) in enumerate(hulls):
         arrays[f"v{i}"] = v
         arrays[f"f{i}"] = f
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # Write then rename, so a killed run never leaves a truncated entry behind.
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
+        atomic_write_bytes(path, buf.getvalue())  # a killed run never leaves a truncated entry
     except OSError:
         logging.getLogger(__name__).warning("could not write decomposition cache %s", path)
 

@@ -1,8 +1,8 @@
 """Pictures of one imagination: the functional pose, the stable poses, the sitting animation.
 
-Everything here is headless: pybullet's software renderer (TinyRenderer, ``ER_TINY_RENDERER``)
-in a private DIRECT-mode client (no display, no GPU, no global pybullet connection), and Pillow
-for text and image files.  The agent's motion is not stored by the pipeline, so the trial shown
+Everything here is headless: pybullet's software renderer (TinyRenderer, behind
+:class:`~chair_imagination.physics.bullet.BulletRenderer`) in a private DIRECT-mode client (no
+display, no GPU, no global pybullet connection), and Pillow for text and image files.  The agent's motion is not stored by the pipeline, so the trial shown
 is *re-run* with :func:`chair_imagination.sitting.run_trial` and a recorder; trials are
 deterministic, and the re-run is checked against the pipeline's record.
 
@@ -31,10 +31,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
-from scipy.spatial.transform import Rotation
 
 from . import agent as agent_mod
-from .physics import import_pybullet, make_world
 from .sitting import TrialSpec, run_trial, trial_placement, trial_world, yaw_of
 
 if TYPE_CHECKING:
@@ -334,10 +332,9 @@ class _Scene:
     """
 
     def __init__(self):
-        self.p = import_pybullet()
-        from pybullet_utils import bullet_client
+        from .physics.bullet import BulletRenderer
 
-        self.client = bullet_client.BulletClient(connection_mode=self.p.DIRECT)
+        self.engine = BulletRenderer()
         self._floor_tile_m: float | None = None
         self._floor_cache = None
         self._object_bodies: list[int] = []
@@ -349,13 +346,7 @@ class _Scene:
         self._agent_frames = None
 
     def close(self) -> None:
-        if self.client._client < 0:
-            return
-        try:
-            self.client.disconnect()
-        except self.p.error:  # already gone
-            pass
-        self.client._client = -1  # nothing left for BulletClient.__del__ to disconnect
+        self.engine.close()
 
     def __enter__(self):
         return self
@@ -365,15 +356,7 @@ class _Scene:
 
     # -- building
     def _mesh_body(self, vertices, normals, faces, rgba, position=(0, 0, 0), specular=0.15) -> int:
-        c = self.client
-        vs = c.createVisualShape(self.p.GEOM_MESH, vertices=np.asarray(vertices).tolist(),
-                                 normals=np.asarray(normals).tolist(),
-                                 indices=np.asarray(faces, int).ravel().tolist(), rgbaColor=list(rgba),
-                                 specularColor=[specular] * 3)
-        if vs < 0:
-            raise RuntimeError("pybullet could not build a visual shape")
-        return c.createMultiBody(baseMass=0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=vs,
-                                 basePosition=list(position))
+        return self.engine.mesh_body(vertices, normals, faces, rgba, position, specular)
 
     def set_floor(self, tile_m: float) -> None:
         """Checkerboard floor at z = 0 with ``tile_m`` tiles aligned on the world axes."""
@@ -419,15 +402,13 @@ class _Scene:
 
     # -- posing
     def set_object(self, com_m, R_world_obb) -> None:
-        q = Rotation.from_matrix(np.asarray(R_world_obb)).as_quat().tolist()
         for b in self._object_bodies:
-            self.client.resetBasePositionAndOrientation(b, [float(x) for x in com_m], q)
+            self.engine.set_pose(b, com_m, R_world_obb)
         self._object_pose = (np.asarray(com_m, float), np.asarray(R_world_obb, float))
 
     def set_agent(self, link_positions_m, R_world_link) -> None:
         for b, k in self._agent_bodies:
-            q = Rotation.from_matrix(np.asarray(R_world_link[k])).as_quat().tolist()
-            self.client.resetBasePositionAndOrientation(b, [float(x) for x in link_positions_m[k]], q)
+            self.engine.set_pose(b, link_positions_m[k], R_world_link[k])
         self._agent_frames = (np.asarray(link_positions_m, float), np.asarray(R_world_link, float))
 
     def _caster_triangles_world(self) -> np.ndarray:
@@ -444,20 +425,13 @@ class _Scene:
     # -- drawing
     def render(self, cam: _Camera, size_px: tuple[int, int], supersample: int = 1) -> Image.Image:
         """RGB image of the scene from ``cam``: sky gradient, floor with soft shadows and fog."""
-        p, c = self.p, self.client
         w, h = int(size_px[0]) * supersample, int(size_px[1]) * supersample
-        view = c.computeViewMatrix(cam.eye.tolist(), cam.target.tolist(), [0, 0, 1])
-        proj = c.computeProjectionMatrixFOV(cam.fov_deg, w / h, cam.near_m, cam.far_m)
         light = _light_direction(cam)
-        _, _, rgba, _, seg = c.getCameraImage(
-            w, h, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0, lightDirection=light.tolist(),
-            lightAmbientCoeff=_AMBIENT, lightDiffuseCoeff=_DIFFUSE, lightSpecularCoeff=0.05)
-        rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (h, w, 4))[:, :, :3].astype(np.float32)
-        fg = np.reshape(np.asarray(seg), (h, w)) >= 0
+        rgb, fg, M = self.engine.camera_image(cam.eye.tolist(), cam.target.tolist(), cam.fov_deg, cam.near_m,
+                                              cam.far_m, w, h, light.tolist(), _AMBIENT, _DIFFUSE, 0.05)
+        rgb = rgb.astype(np.float32)
         sky = (_SKY_TOP[None, :] + (_SKY_BOTTOM - _SKY_TOP)[None, :] * np.linspace(0, 1, h)[:, None])
         out = np.array(np.broadcast_to(sky[:, None, :], (h, w, 3)), dtype=np.float32)
-        # OpenGL matrices, column-major.
-        M = np.reshape(proj, (4, 4)).T @ np.reshape(view, (4, 4)).T
         if self._floor_tile_m is not None:
             floor_rgb, on_floor, dist_m = self._floor(cam, w, h, light)
             shadow = self._shadow_mask(M, light, w, h, blur_px=1.5 * supersample)

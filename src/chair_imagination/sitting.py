@@ -13,20 +13,20 @@ This module runs trials and returns raw records (:class:`SittingTrial`); scoring
 from __future__ import annotations
 
 import math
-import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ._proc import mp_context
 from . import affordance, support
 from . import agent as agent_mod
 from .settings import Settings, SittingSettings
 from .stability import R_from_euler, StablePose
 
 __all__ = ["SittingTrial", "TrialSpec", "PoseOutcome", "trial_placement", "run_trial", "TrialRunner",
-           "top_height_m", "trial_specs", "imagine_functional_poses"]
+           "top_height_m", "imagine_functional_poses"]
 
 _CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH,
                      agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
@@ -279,8 +279,7 @@ class TrialRunner:
             return [run_trial(w["world"], w["obj"], w["poses"][sp.pose_index], w["agent"], sp, w["settings"])
                     for sp in specs]
         if self._pool is None:
-            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context(method),
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp_context(),
                                              initializer=_worker_init, initargs=self._args)
         chunk = max(1, len(specs) // (4 * self.workers))
         return list(self._pool.map(_worker_run, specs, chunksize=chunk))
@@ -298,11 +297,6 @@ class TrialRunner:
 
     def __exit__(self, *exc):
         self.close()
-
-
-def trial_specs(pose_index: int, s: SittingSettings, origin_xy=(0.0, 0.0)) -> list[TrialSpec]:
-    """The yaw_count × position_count trials of one pose, yaw-major."""
-    return [TrialSpec(pose_index, k, j, tuple(origin_xy)) for k in range(s.yaw_count) for j in range(s.position_count)]
 
 
 

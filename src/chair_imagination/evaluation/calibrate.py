@@ -24,11 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import affordance
-from .agent import C_KEY, link_reference_axes
-from .evaluate import _safe_id, evaluate, read_results
+from .. import affordance
+from .._proc import safe_id
+from ..agent import C_KEY, link_reference_axes
+from ..settings import DEFAULT_PRESET, TRIAL_SKIPPING_SHORTCUTS, AffordanceSettings, Settings
 from .metrics import pose_correct
-from .settings import DEFAULT_PRESET, AffordanceSettings, DecisionSettings, Settings
+from .results import read_results
+from .run import evaluate
 
 __all__ = ["ObjectTrials", "load_training_data", "rescore", "calibrate_thresholds", "calibrate",
            "AFFORDANCE_GRID", "DECISION_GRID"]
@@ -72,7 +74,7 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
     for row in read_results(run_dir):
         if row.get("error"):
             continue
-        path = Path(run_dir) / "trials" / (_safe_id(row["file"]) + ".npz")
+        path = Path(run_dir) / "trials" / (safe_id(row["file"]) + ".npz")
         if not path.exists():
             continue
         with np.load(path) as d:
@@ -87,50 +89,24 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
 
 
 def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
-    """Vectorised J, L, H and contact test of every trial of an object."""
-    d = o.joint_positions - C_KEY[None, :]
-    w = np.asarray(a.joint_weights)
-    outside = (d < np.asarray(a.joint_threefold_lo)) | (d > np.asarray(a.joint_threefold_hi))
-    J = np.sum(np.where(outside, 3 * w, w) * np.abs(d), axis=1)
-    terms = 1.0 - np.einsum("tij,ij->ti", o.scored_axes, axes_ref)
-    wl = np.asarray(a.link_weights)
-    L = np.sum(np.where(terms > a.link_threefold, 3 * wl, wl) * terms, axis=1)
-    z = o.thigh_z
-    have = np.isfinite(z)
-    H = np.where(have.any(axis=1), np.nansum(np.where(have, z, 0.0), axis=1) / np.maximum(have.sum(axis=1), 1), 0.0)
-    c = o.contact_counts
-    return J, L, H, c
+    """J, L, H (the threshold-free scores) and the contact counts of every trial of an object."""
+    J = affordance.joint_scores(o.joint_positions, C_KEY, a.joint_weights, a.joint_threefold_lo, a.joint_threefold_hi)
+    L = affordance.link_scores(o.scored_axes, axes_ref, a.link_weights, a.link_threefold)
+    H = affordance.sitting_heights(o.thigh_z)
+    return J, L, H, o.contact_counts
 
 
 def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
             axes_ref=None, arrays=None):
-    """(N_cand, S_cand, pose_ok) of an object under affordance settings ``a``."""
+    """(N_cand, S_cand, pose_ok) of an object under affordance settings ``a`` (the pipeline's
+    rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
     J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
-    head, chest, rt, lt, la, ra = (c[:, k] for k in range(6))
-    if a.contact_rule == "paper":
-        ok_c = ((head + chest) * lt * rt > 0) & (head + chest + lt + rt >= a.P_thr)
-    else:
-        ok_c = (lt * rt > 0) & (head + chest + lt + rt + la + ra >= a.P_thr)
-    correct = (J < a.J_thr) & (L < a.L_thr) & (H > a.H_min_m) & (H < a.H_max_m) & ok_c
-    if a.min_seat_depth_m > 0 and o.thigh_seat_depth is not None:
-        both = np.isfinite(o.thigh_seat_depth).all(axis=1)
-        depth = np.where(both, np.nanmin(np.where(np.isfinite(o.thigh_seat_depth), o.thigh_seat_depth, 0.0), axis=1), 0.0)
-        correct &= depth >= a.min_seat_depth_m
+    correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth)
     scores = []
     for k in range(o.n_poses):
         m = o.pose_index == k
-        if not m.any():
-            scores.append(None)
-            continue
-        g = m & correct
-        n = int(g.sum())
-        if n:
-            inv = float(np.sum(1.0 / np.maximum(J[g] * L[g], 1e-12)))
-            scores.append(affordance.PoseScore(n, int(m.sum()), float(H[m].mean()), float(H[g].mean()),
-                                               float(J[g].mean()), float(L[g].mean()), inv))
-        else:
-            scores.append(affordance.PoseScore(0, int(m.sum()), float(H[m].mean()), np.nan, np.nan, np.nan, 0.0))
+        scores.append(affordance.summarise_pose(J[m], L[m], H[m], correct[m]) if m.any() else None)
     cand = affordance.select_candidate(scores, height_mean)
     if cand is None:
         return 0, 0.0, False
@@ -166,10 +142,9 @@ def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
         n_values = np.array(dg["N_thr"])
         r_values = np.array(dg["s_thr"])
         # All decision thresholds at once: axes (S_thr, N_thr, s_thr, object).
-        chair = ((N > 0)[None, None, None, :]
-                 & ((S[None, None, None, :] > s_values[:, None, None, None])
-                    | (N[None, None, None, :] >= n_values[None, :, None, None]))
-                 & (S[None, None, None, :] > r_values[None, None, :, None] * N[None, None, None, :]))
+        chair = affordance.decide_all(S[None, None, None, :], N[None, None, None, :], d0.rule,
+                                      s_values[:, None, None, None], n_values[None, :, None, None],
+                                      r_values[None, None, :, None])
         right = np.where(labels, chair & pose_ok, ~chair)
         n_right = right.sum(axis=-1)
         # Among the best, the closest to the base values (relative distance, summed).
@@ -214,8 +189,7 @@ def calibrate(trainset, out_settings: Path, base: Settings | None = None, *, wor
     """Simulate the training set once, tune the thresholds, write ``out_settings`` (TOML)."""
     base = base or Settings.preset(DEFAULT_PRESET)
     # Every pose and trial is needed to re-score under other thresholds: no pruning shortcuts.
-    sim = base.replace(sitting={"prune_poses": False, "skip_low_poses": False, "skip_unsupported_poses": False,
-                                "futility_stop": False})
+    sim = base.replace(sitting=dict.fromkeys(TRIAL_SKIPPING_SHORTCUTS, False))
     work = Path(work_dir) if work_dir else Path(str(out_settings) + ".work")
     evaluate(trainset, work, sim, workers=workers, progress=progress, save_trial_scores=True)
     objects = load_training_data(work)

@@ -1,12 +1,12 @@
-"""Evaluate on a Ray cluster: the :class:`~chair_imagination.evaluate.LocalExecutor` protocol on Ray.
+"""Evaluate on a Ray cluster: the :class:`~chair_imagination.evaluation.LocalExecutor` protocol on Ray.
 
 ``RayExecutor(address, workers, timeout_s).map(fn, tasks, on_error)`` yields ``(task, result)``
 in completion order, exactly once per task, like the local executor, so
-:func:`chair_imagination.evaluate.evaluate` (which appends each result to ``results.jsonl`` the
+:func:`chair_imagination.evaluation.evaluate` (which appends each result to ``results.jsonl`` the
 moment it arrives) runs unchanged on one machine or on many::
 
-    from chair_imagination.evaluate import evaluate
-    from chair_imagination.ray_executor import RayExecutor
+    from chair_imagination.evaluation import evaluate
+    from chair_imagination.evaluation.ray import RayExecutor
 
     evaluate("data/modelnet40", "/shared/out", Settings.preset("fast"),
              executor=RayExecutor("10.0.0.1:6379", timeout_s=1800))
@@ -53,6 +53,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Iterator
 
+from .._proc import quiet_stdout
+
 __all__ = ["RayExecutor"]
 
 #: Environment variables forwarded from the driver to every worker (when set on the driver).
@@ -73,13 +75,7 @@ class _Worker:
 
     def __init__(self, fn: Callable, env: dict, reuse_physics: bool):
         os.environ.update(env)
-        try:
-            # C libraries print to fd 1 (pybullet's "argv[0]=", V-HACD); Ray would ship it to logs.
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
-            os.close(devnull)
-        except OSError:  # pragma: no cover
-            pass
+        quiet_stdout()  # C libraries print to fd 1 (pybullet, V-HACD); Ray would ship it to logs
         self._fn = fn
         self._pool = _WorldPool.install() if reuse_physics else None
         import chair_imagination.pipeline  # noqa: F401  - warm the imports before the first clock starts
@@ -135,14 +131,14 @@ class _WorldPool:
     def install(cls) -> "_WorldPool":
         if cls._installed is not None:
             return cls._installed
-        from .physics import bullet
+        from ..physics import bullet
 
         pool = cls(bullet.BulletWorld)
 
         def pooled_world():
             return pool.lease()
 
-        pooled_world.__doc__ = "A pooled BulletWorld (chair_imagination.ray_executor)."
+        pooled_world.__doc__ = "A pooled BulletWorld (chair_imagination.evaluation.ray)."
         bullet.BulletWorld = pooled_world
         cls._installed = pool
         return pool

@@ -15,8 +15,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 from urllib.parse import quote
 
+from .._proc import atomic_write_text, safe_id, to_jsonable
+
 if TYPE_CHECKING:
-    from .settings import Settings
+    from ..settings import Settings
 
 __all__ = ["write_plots", "write_report", "summary_text"]
 
@@ -95,7 +97,7 @@ def _sn_scatter(plt, rows: list[dict], settings, path: Path) -> Path | None:
     """N (x) and S (y, symlog) of every object with a verdict, over the rule's chair region."""
     import numpy as np
 
-    from .affordance import decide
+    from ..affordance import decide
 
     pts = [(int(r.get("correct_sittings") or 0), float(r.get("sitting_quality") or 0.0), r.get("label"),
             bool(r.get("is_chair"))) for r in rows if not r.get("error")]
@@ -182,11 +184,7 @@ _STATUS_RANK = {"error": 0, "wrong": 1, "ok": 2}
 
 def _render_id(file: str) -> str:
     """Folder name of an object's renders under ``renders/`` (as ``evaluate`` names it)."""
-    try:
-        from .evaluate import _safe_id
-    except ImportError:  # pragma: no cover - evaluate is part of the package
-        return "".join(c if c.isalnum() or c in "-_." else "_" for c in file)
-    return _safe_id(file)
+    return safe_id(file)
 
 
 def _locate(p: Path, out_dir: Path, canonical: Path) -> Path:
@@ -242,20 +240,9 @@ def _status_of(r: dict) -> str:
     return "error" if v == "error" else ("ok" if v == r.get("label") else "wrong")
 
 
-def _finite(x):
-    """JSON-safe copy: non-finite floats become None (JSON has no NaN)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {str(k): _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    return x
-
-
 def _script_json(obj) -> str:
     """JSON for an inline ``<script type="application/json">``: nothing in it can end the tag."""
-    text = json.dumps(_finite(obj), allow_nan=False, separators=(",", ":"))
+    text = json.dumps(to_jsonable(obj), allow_nan=False, separators=(",", ":"))
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
@@ -359,7 +346,7 @@ def _rule_section(settings) -> str:
     """The decision rule written out with the run's thresholds."""
     if settings is None:
         return ""
-    from .affordance import explain
+    from ..affordance import explain
 
     items = "".join(f"<li>{html.escape(x)}</li>" for x in explain(settings.affordance, settings.decision))
     return (f"<h2>How an object is called chair</h2><ol class='rule'>{items}</ol>"
@@ -370,7 +357,7 @@ def _rule_section(settings) -> str:
 
 def _run_settings(rows: list[dict], out_dir: Path):
     """The run's Settings: from run.json, else from a result line (None if neither holds them)."""
-    from .settings import Settings
+    from ..settings import Settings
 
     candidates = []
     try:
@@ -746,8 +733,4 @@ Click a column header to sort, a row to see its renders.</p>
 <script>{_JS}</script>
 </body></html>
 """
-    p = out_dir / "report.html"
-    tmp = p.with_suffix(".html.tmp")
-    tmp.write_text(doc, encoding="utf-8")
-    os.replace(tmp, p)
-    return p
+    return atomic_write_text(out_dir / "report.html", doc)

@@ -23,73 +23,22 @@ that object.
 
 from __future__ import annotations
 
-import csv
 import json
-import multiprocessing
 import os
 import time
 import traceback
-from dataclasses import dataclass
-from multiprocessing.connection import wait
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
+from typing import Any, Callable
 
-import numpy as np
-
-from .mesh import InputError
+from .._proc import atomic_write_text, safe_id
+from ..mesh import InputError
+from ..settings import DEFAULT_PRESET, Settings
+from .dataset import DatasetRow, read_labels
+from .executors import LocalExecutor
 from .metrics import compute_metrics
-from .settings import DEFAULT_PRESET, Settings
+from .results import ResultStore, save_trials
 
-if TYPE_CHECKING:
-    from .pipeline import Imagination
-
-__all__ = ["DatasetRow", "read_labels", "evaluate", "read_results", "ResultStore", "LocalExecutor",
-           "evaluate_one", "RENDER_MODES"]
-
-
-@dataclass(frozen=True)
-class DatasetRow:
-    """One labelled object: ``file`` as written in labels.csv, ``path`` resolved."""
-
-    file: str
-    path: str
-    label: str
-    category: str = ""
-    seat_kind: str = ""
-    up_true: tuple | None = None
-
-
-def read_labels(dataset: str | os.PathLike) -> list[DatasetRow]:
-    """Rows of ``DATASET/labels.csv`` (or of a labels CSV given directly)."""
-    d = Path(dataset)
-    csv_path = d / "labels.csv" if d.is_dir() else d
-    if not csv_path.exists():
-        raise InputError(f"{dataset}: no labels.csv found")
-    base = csv_path.parent
-    rows = []
-    with csv_path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        missing = {"file", "label"} - set(reader.fieldnames or [])
-        if missing:
-            raise InputError(f"{csv_path}: missing column(s) {', '.join(sorted(missing))}")
-        for i, r in enumerate(reader, start=2):
-            label = (r.get("label") or "").strip()
-            if label not in ("chair", "non_chair"):
-                raise InputError(f"{csv_path}:{i}: label must be chair or non_chair, not {label!r}")
-            f = (r.get("file") or "").strip()
-            path = f if os.path.isabs(f) else str(base / f)
-            up = None
-            if all((r.get(k) or "").strip() for k in ("up_x", "up_y", "up_z")):
-                try:
-                    up = tuple(float(r[k]) for k in ("up_x", "up_y", "up_z"))
-                except ValueError:
-                    raise InputError(f"{csv_path}:{i}: up_x/up_y/up_z must be numbers") from None
-            rows.append(DatasetRow(f, path, label, (r.get("category") or "").strip(),
-                                   (r.get("seat_kind") or "").strip(), up))
-    files = [r.file for r in rows]
-    if len(set(files)) != len(files):
-        raise InputError(f"{csv_path}: duplicate file entries")
-    return rows
+__all__ = ["evaluate", "evaluate_one", "RENDER_MODES"]
 
 
 # ---------------------------------------------------------------------- one object
@@ -106,7 +55,7 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
     ``render_dir/<id>/`` and the line lists them under ``renders``: for every object
     (``render="all"``) or only where the verdict is not the label (``"failures"``).
     """
-    from .pipeline import imagine
+    from ..pipeline import imagine
 
     base = _base_row(row)
     t0 = time.perf_counter()
@@ -121,10 +70,10 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
     renders = None
     if trials_dir is not None or render_dir is not None:
         if trials_dir is not None:
-            save_trials(im, Path(trials_dir) / (_safe_id(row.file) + ".npz"))
+            save_trials(im, Path(trials_dir) / (safe_id(row.file) + ".npz"))
         wrong = im.verdict.is_chair != (row.label == "chair")
         if render_dir is not None and (render == "all" or (render == "failures" and wrong)):
-            renders = _render(im, Path(render_dir) / _safe_id(row.file))
+            renders = _render(im, Path(render_dir) / safe_id(row.file))
         verdict = im.verdict
     else:
         verdict = im
@@ -138,7 +87,7 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
 
 def _render(im, folder: Path) -> list[str] | dict:
     try:
-        from .render import render_imagination
+        from ..render import render_imagination
 
         # Relative to the output folder (renders/<id>/...), so a run folder can be moved.
         root = folder.parent.parent
@@ -155,186 +104,6 @@ def _peak_rss_mib() -> float | None:
         return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)  # KiB on Linux
     except Exception:  # pragma: no cover - not on every platform
         return None
-
-
-def save_trials(im: "Imagination", path: Path) -> None:
-    """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
-    pose_idx, q, axes, counts, thigh_z, depth = [], [], [], [], [], []
-    for o in im.outcomes:
-        for t in o.trials:
-            pose_idx.append(o.index)
-            q.append(t.joint_positions)
-            axes.append(t.scored_axes)
-            counts.append(t.contact_counts)
-            thigh_z.append(t.thigh_contact_z_m)
-            depth.append(t.thigh_seat_depth_m)
-    status = np.array([o.status for o in im.outcomes])
-    tops = np.array([o.top_height_m for o in im.outcomes])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, pose_index=np.array(pose_idx, int), joint_positions=np.array(q).reshape(-1, 18),
-                        scored_axes=np.array(axes).reshape(-1, 4, 3), contact_counts=np.array(counts).reshape(-1, 6),
-                        thigh_z=np.array(thigh_z).reshape(-1, 2), thigh_seat_depth=np.array(depth).reshape(-1, 2),
-                        pose_status=status, top_height_m=tops,
-                        n_poses=len(im.outcomes))
-    os.replace(tmp, path)
-
-
-def _safe_id(file: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in file)
-
-
-# ---------------------------------------------------------------------- results on disk
-class ResultStore:
-    """Append-only ``results.jsonl`` that survives being killed at any moment."""
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        self.rows: dict[str, dict] = {}
-        self._recover()
-
-    def _recover(self) -> None:
-        if not self.path.exists():
-            return
-        raw = self.path.read_bytes()
-        good, dirty = [], False
-        for line in raw.split(b"\n"):
-            if not line.strip():
-                continue
-            try:
-                row = json.loads(line)
-                key = row["file"]
-            except (ValueError, KeyError, TypeError):
-                dirty = True  # a half-written line from a killed run: redo that object
-                continue
-            if key in self.rows:
-                dirty = True
-                continue
-            self.rows[key] = row
-            good.append(line)
-        if dirty or (raw and not raw.endswith(b"\n")):
-            tmp = self.path.with_suffix(".jsonl.tmp")
-            tmp.write_bytes(b"".join(l + b"\n" for l in good))
-            os.replace(tmp, self.path)
-
-    def __contains__(self, file: str) -> bool:
-        return file in self.rows
-
-    def add(self, row: dict) -> None:
-        if row["file"] in self.rows:
-            return
-        line = json.dumps(row, allow_nan=False, default=_json_default)
-        with self.path.open("a") as fh:
-            fh.write(line + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        self.rows[row["file"]] = json.loads(line)
-
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
-
-
-def read_results(out_dir: str | os.PathLike) -> list[dict]:
-    return list(ResultStore(Path(out_dir) / "results.jsonl").rows.values())
-
-
-# ---------------------------------------------------------------------- executors
-class LocalExecutor:
-    """Runs tasks in forked processes, at most ``workers`` at a time, each with a time limit.
-
-    One process per object: a crash or hang is contained to that object and a fresh process
-    takes the next one.  Yields (task, result) in completion order.
-    """
-
-    def __init__(self, workers: int = 1, timeout_s: float = 1800.0):
-        self.workers = max(1, int(workers))
-        self.timeout_s = float(timeout_s)
-        self.ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods()
-                                               else "spawn")
-
-    def map(self, fn: Callable, tasks: Iterable, on_error: Callable) -> Iterator:
-        pending = list(tasks)[::-1]
-        running: dict = {}  # reader connection -> (task, process, started)
-        while pending or running:
-            while pending and len(running) < self.workers:
-                task = pending.pop()
-                recv, send = self.ctx.Pipe(duplex=False)
-                # Not a daemon: the object's own stages may fork (isolated decomposition, trials).
-                proc = self.ctx.Process(target=_child, args=(fn, task, send), daemon=False)
-                proc.start()
-                send.close()
-                running[recv] = (task, proc, time.monotonic())
-            ready = wait(list(running) + [p.sentinel for _, p, _ in running.values()], timeout=1.0)
-            now = time.monotonic()
-            for conn in list(running):
-                task, proc, started = running[conn]
-                result = None
-                if conn in ready or proc.sentinel in ready:
-                    try:
-                        if conn.poll():
-                            result = conn.recv()
-                    except (EOFError, OSError):
-                        result = None
-                    if result is None:
-                        proc.join(5)
-                        code = proc.exitcode
-                        result = on_error(task, _death(code))
-                elif now - started > self.timeout_s:
-                    proc.kill()
-                    result = on_error(task, f"timed out after {self.timeout_s:.0f} s")
-                else:
-                    continue
-                conn.close()
-                proc.join(5)
-                if proc.is_alive():
-                    proc.kill()
-                del running[conn]
-                yield task, result
-
-
-def _death(code: int | None) -> str:
-    """'worker died of SIGSEGV (exit code -11)' and the like."""
-    if not code:
-        return "worker exited without a result"
-    if code < 0:
-        import signal
-
-        try:
-            return f"worker died of {signal.Signals(-code).name} (exit code {code})"
-        except ValueError:
-            pass
-    return f"worker died (exit code {code})"
-
-
-def _die_with_parent() -> None:
-    """Linux: have the kernel kill this worker if the evaluating process dies (e.g. SIGKILL)."""
-    try:
-        import ctypes
-        import signal
-
-        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-    except Exception:  # not Linux: orphans finish their one object and exit
-        pass
-
-
-def _child(fn, task, send) -> None:
-    _die_with_parent()
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)  # C libraries print: keep the parent's terminal clean
-        send.send(fn(task))
-    except BaseException as exc:  # noqa: BLE001
-        try:
-            send.send({"__error__": f"{type(exc).__name__}: {exc}"})
-        except Exception:
-            pass
-    finally:
-        send.close()
 
 
 # ---------------------------------------------------------------------- the run
@@ -355,7 +124,7 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
 
     started = dt.datetime.now(dt.timezone.utc)
     t0 = time.perf_counter()
-    from . import pipeline  # noqa: F401 - loaded before forking, so every worker runs the same code
+    from .. import pipeline  # noqa: F401 - loaded before forking, so every worker runs the same code
 
     s = settings or Settings.preset(DEFAULT_PRESET)
     say = notify or (lambda message: None)
@@ -414,7 +183,7 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
         metrics["run"] = _run_meta(dataset, out, s, ex, workers, timeout_s, started, time.perf_counter() - t0,
                                    n_run=len(todo), n_resumed=n_done)
         metrics["run"].update(run_info or {})
-        _atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1))
+        atomic_write_text(out / "metrics.json", json.dumps(metrics, indent=1))
         try:
             from .report import write_report
 
@@ -430,7 +199,7 @@ def _run_meta(dataset, out: Path, s: Settings, ex, workers: int, timeout_s: floa
     import datetime as dt
     import sys
 
-    from .pipeline import versions
+    from ..pipeline import versions
 
     return {
         "dataset": str(Path(dataset).resolve()), "out": str(out.resolve()),
@@ -448,13 +217,6 @@ def _base_row(row: DatasetRow) -> dict:
     """The keys every result line starts with (the labelled row as given)."""
     return {"file": row.file, "path": row.path, "label": row.label, "category": row.category,
             "seat_kind": row.seat_kind, "up_true": list(row.up_true) if row.up_true else None}
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    """Write then rename: a reader (or a killed run) never sees half a file."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 class _RunLock:
@@ -499,7 +261,7 @@ class _RunLock:
 
 
 def _check_run(out: Path, s: Settings) -> None:
-    from .pipeline import versions
+    from ..pipeline import versions
 
     meta = out / "run.json"
     mine = {"settings": s.replace(workers=1).to_dict(), "versions": versions(s.engine)}
@@ -511,7 +273,7 @@ def _check_run(out: Path, s: Settings) -> None:
         if theirs and theirs.get("settings") != mine["settings"]:
             raise InputError(f"{out}: holds results of other settings; evaluate into a new --out folder")
         return
-    _atomic_write_text(meta, json.dumps(mine, indent=1))
+    atomic_write_text(meta, json.dumps(mine, indent=1))
 
 
 class _progress:

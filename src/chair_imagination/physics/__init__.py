@@ -28,23 +28,10 @@ def import_pybullet():
 
     if "pybullet" in sys.modules:
         return sys.modules["pybullet"]
-    import os
+    from .._proc import silence_fd
 
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError, AttributeError):
+    with silence_fd(2):
         import pybullet
-
-        return pybullet
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 2)
-        import pybullet
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(devnull)
     return pybullet
 
 

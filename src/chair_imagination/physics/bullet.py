@@ -1,7 +1,7 @@
 """PyBullet implementation of :class:`~chair_imagination.physics.World`.
 
-One :class:`BulletWorld` owns one DIRECT-mode client (``pybullet_utils.bullet_client``); every
-call goes through it, so several worlds can live in one process and none touches global state.
+One :class:`BulletWorld` owns one DIRECT-mode client (its id from ``pybullet.connect``); every
+call names it, so several worlds can live in one process and none touches global state.
 
 Engine facts this layer takes care of (method sheet §2.4, §5; engine measurements):
 
@@ -23,6 +23,7 @@ import os
 import tempfile
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from . import Contacts, World, import_pybullet
 from .. import agent as agent_mod
@@ -30,18 +31,8 @@ from .. import agent as agent_mod
 # pybullet prints "argv[0]=" to C stdout on connect; the command line keeps C stdout away from
 # its own output (``cli._reserve_stdout``).
 pybullet = import_pybullet()
-from pybullet_utils import bullet_client  # noqa: E402
 
-__all__ = ["BulletWorld", "pybullet_version"]
-
-
-def pybullet_version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("pybullet")
-    except Exception:  # pragma: no cover
-        return str(pybullet.getAPIVersion())
+__all__ = ["BulletWorld", "BulletRenderer", "vhacd"]
 
 
 class BulletWorld(World):
@@ -50,8 +41,7 @@ class BulletWorld(World):
     engine = "pybullet"
 
     def __init__(self) -> None:
-        self._client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
-        self._cid = self._client._client
+        self._cid = pybullet.connect(pybullet.DIRECT)
         self._objects: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # body -> (V_obb_principal)
         self._ground = -1
         self._urdf_dir = tempfile.mkdtemp(prefix="chair-agent-")
@@ -192,7 +182,6 @@ class BulletWorld(World):
                 pybullet.disconnect(physicsClientId=self._cid)
             except pybullet.error:
                 pass
-            self._client._client = -1
             self._cid = -1
         for path in self._urdf_files.values():
             try:
@@ -264,3 +253,58 @@ def _quat_from_matrix(R: np.ndarray) -> list[float]:
     from scipy.spatial.transform import Rotation
 
     return [float(x) for x in Rotation.from_matrix(R).as_quat()]
+
+
+class BulletRenderer:
+    """Visual shapes in a private DIRECT client, drawn by pybullet's software renderer
+    (TinyRenderer): headless, no display, no GPU.  Only what ``render`` needs: static mesh
+    bodies, their poses, and a camera image."""
+
+    def __init__(self) -> None:
+        self._cid = pybullet.connect(pybullet.DIRECT)
+
+    def mesh_body(self, vertices, normals, faces, rgba, position=(0.0, 0.0, 0.0), specular: float = 0.15) -> int:
+        """A massless body with one visual mesh (vertices (n, 3) m and normals (n, 3) in its
+        frame, faces (m, 3)); returns its id."""
+        vs = pybullet.createVisualShape(pybullet.GEOM_MESH, vertices=np.asarray(vertices).tolist(),
+                                        normals=np.asarray(normals).tolist(),
+                                        indices=np.asarray(faces, int).ravel().tolist(), rgbaColor=list(rgba),
+                                        specularColor=[specular] * 3, physicsClientId=self._cid)
+        if vs < 0:
+            raise RuntimeError("pybullet could not build a visual shape")
+        return pybullet.createMultiBody(baseMass=0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=vs,
+                                        basePosition=list(position), physicsClientId=self._cid)
+
+    def set_pose(self, body: int, position_m, R_world_body) -> None:
+        q = Rotation.from_matrix(np.asarray(R_world_body, float)).as_quat().tolist()
+        pybullet.resetBasePositionAndOrientation(body, [float(x) for x in position_m], q, physicsClientId=self._cid)
+
+    def camera_image(self, eye, target, fov_deg: float, near_m: float, far_m: float, width: int, height: int,
+                     light_direction, ambient: float, diffuse: float, specular: float):
+        """(rgb (h, w, 3) uint8, foreground (h, w) bool, M (4, 4)): the image, where a body was
+        drawn, and the projection·view matrix (world → clip space) of the camera."""
+        view = pybullet.computeViewMatrix(list(eye), list(target), [0, 0, 1], physicsClientId=self._cid)
+        proj = pybullet.computeProjectionMatrixFOV(fov_deg, width / height, near_m, far_m, physicsClientId=self._cid)
+        _, _, rgba, _, seg = pybullet.getCameraImage(
+            width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER, shadow=0,
+            lightDirection=list(light_direction), lightAmbientCoeff=ambient, lightDiffuseCoeff=diffuse,
+            lightSpecularCoeff=specular, physicsClientId=self._cid)
+        rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3]
+        fg = np.reshape(np.asarray(seg), (height, width)) >= 0
+        # OpenGL matrices, column-major.
+        M = np.reshape(proj, (4, 4)).T @ np.reshape(view, (4, 4)).T
+        return rgb, fg, M
+
+    def close(self) -> None:
+        if self._cid >= 0:
+            try:
+                pybullet.disconnect(physicsClientId=self._cid)
+            except pybullet.error:  # already gone
+                pass
+            self._cid = -1
+
+
+def vhacd(src_obj: str, dst_obj: str, log: str, *, resolution: int, max_vertices_per_hull: int) -> None:
+    """pybullet's V-HACD 2: the convex parts of the mesh in ``src_obj``, written to ``dst_obj``."""
+    pybullet.vhacd(src_obj, dst_obj, log, resolution=int(resolution), concavity=0.0025,
+                   maxNumVerticesPerCH=int(max_vertices_per_hull), minVolumePerCH=0.0001)

@@ -1,87 +1,25 @@
 """MuJoCo implementation of :class:`~chair_imagination.physics.World`.
 
 MuJoCo simulates a *compiled* model, so a :class:`MujocoWorld` records what ``add_ground``,
-``add_object`` and ``add_agent`` ask for and compiles the model (through ``mujoco.MjSpec``) the
-first time it is stepped or read.  Compiled models are cached per world, keyed by everything but
-the initial poses (which go into ``qpos``), so the 54 sitting trials of a pose compile once and
-every later ``reset`` costs an ``mj_resetData`` (measured on the dev chair, 12 hulls + agent:
-building and compiling the spec 3.8–11 ms, the same model from XML text 2.6 ms plus writing it,
-a cached reset 0.03–0.05 ms).  Adding a body after the first step recompiles and carries the
-existing bodies' positions and velocities over.
+``add_object`` and ``add_agent`` ask for and compiles the model (``mujoco.MjSpec``) the first
+time it is stepped or read; compiled models are cached per world, keyed by everything but the
+initial poses, so the trials of a pose compile once and every later ``reset`` is an
+``mj_resetData``.  Semantics follow :class:`~chair_imagination.physics.bullet.BulletWorld`:
 
-Semantics follow :class:`~chair_imagination.physics.bullet.BulletWorld`:
+* an object is one body in the OBB frame moved to its COM (``qpos`` = COM, R_world_obb), full
+  inertia, one mesh geom per convex hull; ``fixed=True`` makes a mocap body;
+* the agent is one body per physical link, the helper links of 2- and 3-DOF joints folded into
+  extra hinges; the reference's locked joints are removed and folded into the body frames, its
+  sprung joint is a force-limited position actuator;
+* friction as pybullet's pair products (explicit object–ground pairs, priorities against the
+  agent), sliding friction only, an elliptic cone against static creep;
+* restitution through the contact damping ratio, interpolated in a table measured here;
+* each thigh is ``thigh_segments`` capsules whose union is the thigh, so a line contact gives as
+  many points as pybullet's manifold;
+* bitwise-deterministic: models compile at a canonical pose and a reset world starts from the
+  state of a fresh one.
 
-* **Objects** are one body whose frame is the OBB frame moved to the centre of mass, so the free
-  joint's ``qpos`` is exactly (COM position, R_world_obb); explicit mass and the full inertia
-  tensor (``fullinertia``); one mesh geom per convex hull (MuJoCo collides the convex hull of a
-  mesh).  ``fixed=True`` makes a mocap body (static, but ``set_object_pose`` can still move it).
-* **The agent** is built from ``agent.LINKS``/``agent.JOINTS``: one MuJoCo body per physical
-  link (root, chest, head, upper arms, thighs, calves); the massless helper links of 2- and 3-DOF
-  joints become extra hinges of their child's body (MuJoCo applies a body's hinges in order,
-  like the helper chain).  The root body carries the free joint and is the agent's *base* frame
-  (the 0.1 g ``base`` link is merged into it).  Sizes, masses and inertias come from
-  :class:`~chair_imagination.agent.AgentModel` (inertia at the shape centre, link axes), capsules
-  lie along the link y axis, joints have their limits and damping.  A link without mass and shape
-  (the upper arms when ``upper_arms`` is off) gets no body; its joints read their initial value.
-* **Motors.**  ``"reference"``: the joints of ``agent.LOCKED_JOINTS`` (held in pybullet by its
-  default velocity motors, max 240 N·m: effectively rigid) are *removed* and their initial angle
-  is folded into the body frames (exactly rigid, fewer DOFs and no constraint rows, i.e. faster
-  than stiff equality constraints or actuators; they read their initial value, rate 0).  The
-  sprung joint gets pybullet's ``POSITION_CONTROL`` with force 1.0 as MuJoCo sees it: pybullet's
-  servo (position gain 0.1 per step, velocity gain 1) is a *stiff* servo that saturates at its
-  force limit: it pushes with the full 1 N·m towards 0 as soon as the error exceeds a fraction of
-  a degree.  Here: a position actuator with kp = 120 N·m/rad, kv = 5 N·m·s/rad (its unsaturated
-  pull-back rate ≈ kp/kv = 24 /s, pybullet's 0.1·240 /s), force clipped to ±1 N·m.  Measured
-  without gravity from chest_rotx = 0.3: both engines return at the same 0.2 rad/s
-  (1 N·m / damping 5) and reach 0 after 1.5 s.  ``"passive"``: every joint free, no actuator.
-* **Joint friction.**  pybullet stores the URDF ``<dynamics friction>`` but does not apply it
-  (measured: a hip under a 0.12 N·m gravity torque, friction 0.5, still moves at the damping-
-  limited rate), so by default it is *not* modelled either (``joint_friction=False``); with
-  ``MujocoWorld(joint_friction=True)`` it becomes MuJoCo ``frictionloss``.
-* **Friction.**  Friction is given as effective pair values (pybullet multiplies the two
-  bodies' coefficients; MuJoCo takes the larger unless one geom has priority): object–ground
-  contacts are explicit ``<pair>``s with μ_object·μ_ground; the object has priority over the agent
-  (μ_object·μ_agent), the ground over the agent (μ_ground·μ_agent).  Only sliding friction
-  (condim 3, no rolling/torsional friction), as in pybullet's defaults.  The agent does not
-  collide with itself (pybullet's default without URDF_USE_SELF_COLLISION).
-* **Restitution.**  MuJoCo has no restitution coefficient: its contacts are damped springs,
-  ``solref = (time constant 0.02 s, damping ratio ζ)``.  The analytic damping ratio of a linear
-  spring-damper (e = exp(−ζπ/√(1−ζ²))) is far off for MuJoCo's soft contacts at 240 Hz (ζ = 0.59,
-  meant for e = 0.1, rebounds by 0.22; ζ = 1 still by 0.11), so e → ζ is interpolated in a table
-  *measured* here (:data:`_DAMPRATIO_TABLE`: a box dropped flat at 1–4.5 m/s): e = 0.1 → ζ ≈ 1.07;
-  e = 0 → ζ = 2 (rebound 0.04, static penetration 0.4 mm; pybullet's e = 0 rebounds by
-  0.02–0.04).  Object–ground uses the object's restitution, agent–anything the agent's
-  (AgentSettings.restitution, 0), object–agent their product (pybullet's rule).
-* **Contact counts.**  The affordance model counts contact points (P ≥ 5 with both thighs and
-  the back).  pybullet's persistent manifold keeps up to 4 points per shape pair (a thigh lying
-  on a seat shows 1–4, mean 2.3–2.4 over correct sittings); MuJoCo reports the 2 end points of a
-  capsule's line contact, so a perfect sit scores at most P = 5 and any partial thigh contact
-  fails it (with multi-point convex collision off, 1 point: N = 0 on the upright dev chair
-  m_1f6f0ff568).  Each thigh is therefore modelled as ``thigh_segments`` (default 2) equal
-  capsules whose union is exactly the thigh's capsule: same geometry and dynamics, up to 4 points
-  per line contact as in pybullet.  Upright dev chair, same stable poses, final settings: 1
-  segment N = 10 (2.0 points per thigh), 2 segments N = 13 (3.0), 3 segments N = 12 (3.4);
-  pybullet N = 11–12 there (2.3–2.4) and 12–14 on its own stable poses.
-* **Contact points** of ``contacts``: MuJoCo's contact position is midway between the surfaces;
-  the point on the agent is moved by half the penetration along the normal (pybullet's
-  ``positionOnB``).  Contacts are those found at the start of the last step (as in pybullet).
-* **Friction cone.**  MuJoCo's friction is a soft constraint: with the default pyramidal cone a
-  body loaded in static friction creeps (measured: a seated agent's hips slid on at 0.3 rad/s
-  after 2 s, where pybullet's were still), so seated agents slid off and early stops rarely saw
-  the body settle (upright dev chair: settled 2, fell 7 of 54 trials, pybullet 6 and 3).  The
-  elliptic cone with ``impratio`` 10 (MuJoCo's recommendation for realistic no-slip friction)
-  removes the creep: settled 5–6, fell 2–3, N = 13 (pybullet 12 on the same poses), for +35 %
-  per step (30 → 40 µs); ``MujocoWorld(elliptic_cone=False)`` restores the pyramidal cone.
-* **Numerics.**  ``time_step_s`` → ``timestep``, ``solver_iterations`` → ``iterations`` (Newton
-  solver, which usually converges in a few), semi-implicit Euler (joint damping implicit),
-  gravity along −z.  Everything runs single-threaded in C; ``step(n)``
-  is one ``mj_step(..., nstep=n)`` call.
-* **Determinism.**  Same calls in the same order give bitwise-identical results, in any process
-  and whatever ran before: models are compiled with every body at a canonical pose (the
-  compiler evaluates ``invweight0`` and ``stat.meaninertia`` at ``qpos0``, so compiling at the
-  trial's own pose made a cached model depend, in the last bits, on which trial compiled it:
-  measured, 1 vs 2 workers gave different trials), a reset world (``mj_resetData``) starts from
-  exactly the state of a fresh one, and ``set_object_pose`` also clears the solver's warm start.
+Why each of these, with the measurements: docs/design.md, "The MuJoCo world".
 """
 
 from __future__ import annotations
@@ -96,7 +34,7 @@ from scipy.spatial.transform import Rotation
 from . import Contacts, World
 from .. import agent as agent_mod
 
-__all__ = ["MujocoWorld", "mujoco_version", "restitution_to_dampratio"]
+__all__ = ["MujocoWorld", "restitution_to_dampratio"]
 
 #: Contact time constant (s) of every contact (MuJoCo's default; ≥ 2 time steps at 240 Hz).
 CONTACT_TIMECONST_S = 0.02
@@ -114,9 +52,6 @@ _GROUND_BITS = (1, 4)
 _OBJECT_BITS = (2, 6)
 _AGENT_BITS = (4, 3)
 
-
-def mujoco_version() -> str:
-    return str(mujoco.__version__)
 
 
 #: Measured restitution of MuJoCo's soft contact (default solimp, time constant 0.02 s, 240 Hz)

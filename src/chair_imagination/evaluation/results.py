@@ -1,0 +1,89 @@
+"""An evaluation's results on disk: ``results.jsonl`` (append-only, survives being killed at
+any moment) and the per-object trial scores that ``calibrate`` re-scores."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .._proc import atomic_write_bytes, to_jsonable
+
+if TYPE_CHECKING:
+    from ..pipeline import Imagination
+
+__all__ = ["ResultStore", "read_results", "save_trials"]
+
+
+def save_trials(im: "Imagination", path: Path) -> None:
+    """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
+    pose_idx, q, axes, counts, thigh_z, depth = [], [], [], [], [], []
+    for o in im.outcomes:
+        for t in o.trials:
+            pose_idx.append(o.index)
+            q.append(t.joint_positions)
+            axes.append(t.scored_axes)
+            counts.append(t.contact_counts)
+            thigh_z.append(t.thigh_contact_z_m)
+            depth.append(t.thigh_seat_depth_m)
+    status = np.array([o.status for o in im.outcomes])
+    tops = np.array([o.top_height_m for o in im.outcomes])
+    buf = io.BytesIO()
+    np.savez_compressed(buf, pose_index=np.array(pose_idx, int), joint_positions=np.array(q).reshape(-1, 18),
+                        scored_axes=np.array(axes).reshape(-1, 4, 3), contact_counts=np.array(counts).reshape(-1, 6),
+                        thigh_z=np.array(thigh_z).reshape(-1, 2), thigh_seat_depth=np.array(depth).reshape(-1, 2),
+                        pose_status=status, top_height_m=tops,
+                        n_poses=len(im.outcomes))
+    atomic_write_bytes(path, buf.getvalue())
+
+
+class ResultStore:
+    """Append-only ``results.jsonl`` that survives being killed at any moment."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.rows: dict[str, dict] = {}
+        self._recover()
+
+    def _recover(self) -> None:
+        if not self.path.exists():
+            return
+        raw = self.path.read_bytes()
+        good, dirty = [], False
+        for line in raw.split(b"\n"):
+            if not line.strip():
+                continue
+            try:
+                row = json.loads(line)
+                key = row["file"]
+            except (ValueError, KeyError, TypeError):
+                dirty = True  # a half-written line from a killed run: redo that object
+                continue
+            if key in self.rows:
+                dirty = True
+                continue
+            self.rows[key] = row
+            good.append(line)
+        if dirty or (raw and not raw.endswith(b"\n")):
+            atomic_write_bytes(self.path, b"".join(l + b"\n" for l in good))
+
+    def __contains__(self, file: str) -> bool:
+        return file in self.rows
+
+    def add(self, row: dict) -> None:
+        if row["file"] in self.rows:
+            return
+        line = json.dumps(to_jsonable(row), allow_nan=False)
+        with self.path.open("a") as fh:
+            fh.write(line + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        self.rows[row["file"]] = json.loads(line)
+
+
+def read_results(out_dir: str | os.PathLike) -> list[dict]:
+    return list(ResultStore(Path(out_dir) / "results.jsonl").rows.values())
