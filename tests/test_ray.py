@@ -26,7 +26,8 @@ import pytest
 ray = pytest.importorskip("ray")
 
 from chair_imagination.evaluation import LocalExecutor, evaluate, read_results  # noqa: E402
-from chair_imagination.evaluation.ray import RayExecutor, _short, _WorldPool  # noqa: E402
+from chair_imagination.evaluation.ray import RayExecutor, _short  # noqa: E402
+from chair_imagination.physics import World, WorldPool  # noqa: E402
 from chair_imagination.settings import Settings  # noqa: E402
 from chair_imagination.synthetic import generate_dataset  # noqa: E402
 
@@ -279,30 +280,51 @@ def test_ray_executor_local_instance_keeps_workers():
 
 
 def test_world_pool_hands_each_world_to_one_user():
-    made, closed = [], []
+    made, released = [], []
 
     class FakeWorld:
-        def __init__(self):
+        close = World.close  # the real hand-back logic
+
+        def __init__(self, *key):
+            self.key = key
             made.append(self)
 
-        def close(self):
-            closed.append(self)
+        def _release(self):
+            released.append(self)
 
-    pool = _WorldPool(FakeWorld, refresh_every=3)
-    a, b = pool.lease(), pool.lease()
+    pool = WorldPool(refresh_every=3, factory=FakeWorld)
+    a, b = pool.lease("mujoco", 0.0), pool.lease("mujoco", 0.0)
     assert a is not b and len(made) == 2
     a.close()
     a.close()  # double close (the pipeline does that with workers > 1): still one free entry
-    assert pool.free == [a] and not closed  # handed back, not disconnected
-    c = pool.lease()
-    assert c is a and len(made) == 2
-    pool.reclaim()  # b and c were never closed: free again for the next object
-    assert sorted(map(id, pool.free)) == sorted(map(id, (a, b))) and not pool.leased
+    assert pool.free[("mujoco", 0.0)] == [a] and not released  # handed back, not released
+    assert pool.lease("pybullet", 0.0) is not a  # another engine: another world
+    c = pool.lease("mujoco", 0.0)
+    assert c is a and len(made) == 3
+    pool.reclaim()  # b, c and the pybullet world were never closed: free again for the next object
+    assert not pool.leased and sum(len(v) for v in pool.free.values()) == 3
     pool.reclaim()
-    pool.reclaim()  # every 3 objects the worlds are really closed (their files deleted)
-    assert sorted(map(id, closed)) == sorted(map(id, (a, b))) and not pool.free
-    d = pool.lease()
-    assert d is not a and d is not b and len(made) == 3
+    pool.reclaim()  # every 3 objects the worlds are really released (their files deleted)
+    assert sorted(map(id, released)) == sorted(map(id, made)) and not pool.free
+    d = pool.lease("mujoco", 0.0)
+    assert d not in made[:3] and len(made) == 4
+
+
+def test_make_world_leases_from_the_active_pool_for_either_engine():
+    from chair_imagination.physics import make_world
+
+    pool = WorldPool().activate()
+    try:
+        for engine in ("pybullet", "mujoco"):
+            w = make_world(engine)
+            w.close()
+            assert make_world(engine) is w  # handed back, then leased again
+            w.close()
+    finally:
+        pool.deactivate()
+    fresh = make_world("mujoco")
+    assert getattr(fresh, "_leased_from", None) is None  # no pool: a new world, really released
+    fresh.close()
 
 
 def test_short_error_text():

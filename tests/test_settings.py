@@ -80,6 +80,8 @@ def test_a_replaced_setting_names_its_successor():
 
     with pytest.raises(SettingsError, match="fallen_pelvis_margin_m"):
         Settings.from_dict({"sitting": {"fallen_pelvis_height_m": 0.1}})
+    with pytest.raises(SettingsError, match="sitting.fold_symmetric_yaws is gone: removed on 2026-12-17"):
+        Settings.from_dict({"sitting": {"fold_symmetric_yaws": True}})
 
 
 def test_ranges_are_checked_when_settings_are_built():

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -33,7 +33,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from . import agent as agent_mod
-from .sitting import TrialSpec, run_trial, trial_placement, trial_world, yaw_of
+from .sitting import TrialSpec, run_trial, trial_placement, trial_world
 
 if TYPE_CHECKING:
     from .pipeline import Imagination
@@ -185,10 +185,6 @@ def record_trial(im, pose_index: int, trial_index: int, every_steps: int = 8) ->
             frames.append(_snapshot(world, body, who, step))
 
     spec = stored.spec
-    twin_of = getattr(stored, "twin_of", None)
-    if twin_of is not None:
-        # Symmetric-yaw folding: this record was simulated at its representative's yaw.
-        spec = replace(spec, yaw_index=int(twin_of))  # keeps the drop origin
     world = trial_world(im.settings)
     try:
         trial = run_trial(world, im.obj, im.poses[pose_index], im.agent, spec, im.settings,
@@ -607,11 +603,7 @@ def _trial_caption(im, shown: ShownTrial, rec: TrialRecording | None) -> list[st
     end = {"steps": f"ran all {t.steps} steps", "settled": f"settled after {t.steps} steps",
            "fallen": f"fell to the floor (stopped after {t.steps} steps)",
            "tumbled": f"tumbled far from sitting (stopped after {t.steps} steps)"}.get(t.end, f"{t.end} after {t.steps} steps")
-    twin_of = getattr(t, "twin_of", None)
     yaw = f"yaw {math.degrees(t.yaw_rad):.0f}°"
-    if twin_of is not None:
-        simulated = math.degrees(yaw_of(int(twin_of), im.settings.sitting))
-        yaw = f"yaw {simulated:.0f}° (≡ {math.degrees(t.yaw_rad):.0f}° by symmetry)"
     line1 = (f"stable pose #{shown.pose_index}{here}  ·  {yaw}  ·  "
              f"drop position {t.spec.position_index}  ·  {end}")
     if rec is not None and not rec.reproduced:

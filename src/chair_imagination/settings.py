@@ -81,7 +81,7 @@ _RANGES: dict[str, dict[str, object]] = {
                          "coacd_mcts_iterations", "coacd_mcts_depth", "coacd_mcts_nodes", "vhacd_resolution",
                          "decomposition_timeout_s", "refine_tol_m", "refine_open_m", "refine_min_area_m2",
                          "simplify_above_faces", "simplify_target_faces", "min_extent_m", "max_extent_m"), _positive),
-        "max_hull_vertices": _at_least_one, "max_hulls": _at_least_one, "vhacd_min_voxel_m": _non_negative,
+        "max_hull_vertices": _at_least_one, "max_hulls": _non_negative, "vhacd_min_voxel_m": _non_negative,
     },
     "stability": {
         "grid_step_rad": _whole_turn,
@@ -99,11 +99,10 @@ _RANGES: dict[str, dict[str, object]] = {
     "sitting": {
         **dict.fromkeys(("yaw_count", "position_count", "steps", "solver_iterations", "settle_window_steps"),
                         _at_least_one),
-        **dict.fromkeys(("time_step_s", "gravity_mps2", "settle_base_speed_mps", "settle_joint_speed_rad_s",
-                         "tumbled_link_score"), _positive),
-        **dict.fromkeys(("sit_offset_fraction", "drop_height_m", "backrest_rise_m", "backrest_seat_ahead_m",
-                         "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps",
-                         "symmetry_tolerance_m"), _non_negative),
+        **dict.fromkeys(("time_step_s", "gravity_mps2", "settle_base_speed_mps", "settle_joint_speed_rad_s"),
+                        _positive),
+        **dict.fromkeys(("tumbled_link_score", "sit_offset_fraction", "drop_height_m", "backrest_rise_m", "backrest_seat_ahead_m",
+                         "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps"), _non_negative),
     },
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
@@ -504,13 +503,6 @@ class SittingSettings:
         thighs and the back on the object, H in the window, J < 2·J_thr, L < 2·L_thr).  Fast
         mode.  Measured offline on stored full trials: 60 % of the trials saved and no correct
         sitting lost on 48 synthetic objects (train1, MuJoCo).
-    fold_symmetric_yaws : bool
-        Where the object's collision hulls, in a stable pose, are symmetric under a reflection
-        across a vertical plane or a rotation about the vertical that maps the yaw grid onto
-        itself, run one trial of each group of twin yaws and give the twins its scores (the
-        agent and the scores are left-right symmetric).  Fast mode; agreement measured.
-    symmetry_tolerance_m : float
-        Hull vertices must lie within this distance of the mirrored/rotated hulls.
     """
 
     def __post_init__(self) -> None:
@@ -542,8 +534,6 @@ class SittingSettings:
     skip_unsupported_poses: bool = False
     skip_narrow_poses: bool = False
     futility_stop: bool = False
-    fold_symmetric_yaws: bool = False
-    symmetry_tolerance_m: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -866,8 +856,10 @@ def _hints(cls: type) -> dict[str, Any]:
 
 #: Settings that no longer exist, with what to write instead (files written before the change).
 _REPLACED = {
-    "sitting.fallen_pelvis_height_m": "use sitting.fallen_pelvis_margin_m, a margin above the height at which "
-                                      "the agent's pelvis rests on the floor (default 0.02 m)",
+    "sitting.fold_symmetric_yaws": "removed on 2026-12-17 (no preset used it): delete the line",
+    "sitting.symmetry_tolerance_m": "removed on 2026-12-17 with sitting.fold_symmetric_yaws: delete the line",
+    "sitting.fallen_pelvis_height_m": "replaced by sitting.fallen_pelvis_margin_m, a margin above the height at "
+                                      "which the agent's pelvis rests on the floor (default 0.02 m)",
 }
 
 
@@ -877,7 +869,7 @@ def _section_from_dict(cls: type, data: dict[str, Any], *, base: Any, where: str
     for key, value in data.items():
         if key not in hints:
             if f"{where}.{key}" in _REPLACED:
-                raise SettingsError(f"setting {where}.{key} was replaced: {_REPLACED[f'{where}.{key}']}")
+                raise SettingsError(f"setting {where}.{key} is gone: {_REPLACED[f'{where}.{key}']}")
             raise SettingsError(f"unknown setting {where}.{key}")
         kwargs[key] = _coerce(f"{where}.{key}", value, hints[key])
     return dataclasses.replace(base, **kwargs)

@@ -69,8 +69,6 @@ class SittingTrial:
         Steps simulated.
     end : str
         "steps" (ran the full length), "settled", "fallen" or "tumbled" (early stop).
-    twin_of : int or None
-        Yaw index of the simulated trial whose record this is (symmetric-yaw folding), if any.
     thigh_seat_depth_m : (float, float)
         For the right and left thigh, the mean over its contact points of how far inside the
         object's supporting top surface they lie (distance to its edge, in the pose frame, after
@@ -87,7 +85,6 @@ class SittingTrial:
     base_position_m: np.ndarray
     steps: int
     end: str
-    twin_of: int | None = None
     thigh_seat_depth_m: tuple = (float("nan"), float("nan"))
 
 
@@ -338,35 +335,6 @@ class PoseOutcome:
     best_trial: int | None = None
 
 
-def _yaw_representatives(obj, pose: StablePose, s: SittingSettings) -> list[int]:
-    if not s.fold_symmetric_yaws:
-        return list(range(s.yaw_count))
-    from .symmetry import yaw_classes
-
-    roll, pitch = pose.roll_pitch
-    return yaw_classes([v for v, _ in obj.hulls], R_from_euler(roll, pitch, 0.0), s.yaw_count,
-                       s.symmetry_tolerance_m)
-
-
-def _run_specs(specs: list[TrialSpec], reps: list[int], s: SittingSettings, runner: TrialRunner) -> list[SittingTrial]:
-    """Run ``specs``; a twin yaw gets the record of its representative (``reps``)."""
-    from dataclasses import replace
-
-    run = [sp for sp in specs if reps[sp.yaw_index] == sp.yaw_index]
-    run += [replace(sp, yaw_index=reps[sp.yaw_index]) for sp in specs
-            if reps[sp.yaw_index] != sp.yaw_index and replace(sp, yaw_index=reps[sp.yaw_index]) not in specs]
-    run = list(dict.fromkeys(run))
-    done = {(t.spec.yaw_index, t.spec.position_index): t for t in runner.run(run)}
-    out = []
-    for sp in specs:
-        rep = reps[sp.yaw_index]
-        t = done[(rep, sp.position_index)]
-        if rep != sp.yaw_index:
-            t = replace(t, spec=sp, yaw_rad=yaw_of(sp.yaw_index, s), twin_of=rep)
-        out.append(t)
-    return out
-
-
 def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> list[tuple]:
     """Per yaw, the drop origin (pose frame, yaw 0) on the seat with a backrest behind the body
     (``support.backrest_origins``); ``default`` where there is none."""
@@ -434,7 +402,6 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             if float(depth.max(initial=0.0)) < agent.thigh_radius_m:
                 outcomes[k] = PoseOutcome(k, "skipped_narrow", tops[k])
                 continue
-        reps = _yaw_representatives(obj, poses[k], s)
         origin = (0.0, 0.0)
         if s.drop_origin != "obb_centre":
             o = support.support_origin(surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
@@ -449,7 +416,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         # futility stop decides between whole chunks: the same decision for any worker count.
         for j in range(s.position_count):
             chunk = [TrialSpec(k, y, (y + j) % s.position_count, origins[y]) for y in range(s.yaw_count)]
-            got = _run_specs(chunk, reps, s, runner)
+            got = runner.run(chunk)
             trials += got
             scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
                                               t.thigh_contact_z_m, a, q_key, axes_ref, t.thigh_seat_depth_m)

@@ -16,9 +16,10 @@ Design
 * **A pool of actors that live for the run.**  ``workers`` actors (one CPU each) are started
   and each evaluates one object at a time, in its own process, for many objects in a row: the
   imports (trimesh, scipy, pybullet, the decomposers) are paid once per worker, the physics
-  clients are kept between objects (``reuse_physics``: pybullet worlds are handed back to a pool
-  instead of disconnected; every stage starts with ``World.reset`` = ``resetSimulation``, which
-  the project already relies on for bitwise-reproducible trials in a reused world), and the
+  worlds are kept between objects (``reuse_physics``: a
+  :class:`~chair_imagination.physics.WorldPool`, for either engine; every stage starts with
+  ``World.reset``, which the project already relies on for bitwise-reproducible trials in a
+  reused world), and the
   decomposition cache is the folder named by ``CHAIR_IMAGINATION_CACHE`` (forwarded from the
   driver, or ``cache_dir``) or ``Settings.preprocess.cache_dir``; on a cluster make it a shared
   path.  Each actor is recycled after ``max_tasks_per_worker`` objects (bounded memory growth).
@@ -77,7 +78,9 @@ class _Worker:
         os.environ.update(env)
         quiet_stdout()  # C libraries print to fd 1 (pybullet, V-HACD); Ray would ship it to logs
         self._fn = fn
-        self._pool = _WorldPool.install() if reuse_physics else None
+        from ..physics import WorldPool
+
+        self._pool = WorldPool().activate() if reuse_physics else None
         import chair_imagination.pipeline  # noqa: F401  - warm the imports before the first clock starts
 
     def ready(self) -> dict:
@@ -105,77 +108,6 @@ def _reset_peak_rss() -> None:
             fh.write("5")
     except OSError:  # not Linux, or not allowed: the value is then the worker's peak so far
         pass
-
-
-class _WorldPool:
-    """Keeps pybullet clients between objects: ``close()`` hands a world back instead of disconnecting.
-
-    Installed once per worker process by replacing ``physics.bullet.BulletWorld`` (looked up by
-    ``physics.make_world`` at each call) with a factory that returns a pooled world.  Worlds
-    are only ever handed to one user at a time; every stage begins with ``World.reset``.
-    """
-
-    _installed: "_WorldPool | None" = None
-
-    def __init__(self, cls, refresh_every: int = 25):
-        self.cls = cls
-        self.free: list = []
-        self.leased: dict[int, Any] = {}
-        # A world keeps the hull/URDF files of every object it has seen (content-addressed, in
-        # its own temp dir): really close the worlds every so often, so a worker that is later
-        # killed leaves little behind.
-        self.refresh_every = max(1, int(refresh_every))
-        self._objects = 0
-
-    @classmethod
-    def install(cls) -> "_WorldPool":
-        if cls._installed is not None:
-            return cls._installed
-        from ..physics import bullet
-
-        pool = cls(bullet.BulletWorld)
-
-        def pooled_world():
-            return pool.lease()
-
-        pooled_world.__doc__ = "A pooled BulletWorld (chair_imagination.evaluation.ray)."
-        bullet.BulletWorld = pooled_world
-        cls._installed = pool
-        return pool
-
-    def lease(self):
-        w = self.free.pop() if self.free else self._new()
-        self.leased[id(w)] = w
-        return w
-
-    def _new(self):
-        w = self.cls()
-        pool = self
-
-        def close() -> None:  # idempotent: a second close of the same lease is a no-op
-            if pool.leased.pop(id(w), None) is not None:
-                pool.free.append(w)
-
-        w.close = close  # instance attribute: shadows BulletWorld.close for this world only
-        return w
-
-    def reclaim(self) -> None:
-        """Between objects: worlds an object forgot to close are free again."""
-        self.free.extend(self.leased.values())
-        self.leased.clear()
-        self._objects += 1
-        if self._objects % self.refresh_every == 0:
-            self.drain()
-
-    def drain(self) -> None:
-        """Really close every world (disconnect, delete its files); new ones are made on demand."""
-        worlds = self.free + list(self.leased.values())
-        self.free, self.leased = [], {}
-        for w in worlds:
-            try:
-                type(w).close(w)  # the class's close, not the pool's hand-back
-            except Exception:  # noqa: BLE001 - best effort
-                pass
 
 
 # ---------------------------------------------------------------------- the driver side
@@ -210,7 +142,7 @@ class RayExecutor:
     max_tasks_per_worker : int
         Objects an actor evaluates before it is replaced by a fresh one (0: never).
     reuse_physics : bool
-        Keep pybullet clients between objects in a worker (see :class:`_WorldPool`).
+        Keep physics worlds between objects in a worker (see :class:`~chair_imagination.physics.WorldPool`).
     cache_dir : str, optional
         Decomposition cache for the workers (sets ``CHAIR_IMAGINATION_CACHE`` on them).
         Default: the driver's ``CHAIR_IMAGINATION_CACHE`` if set.  ``Settings.preprocess.cache_dir``

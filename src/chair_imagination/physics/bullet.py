@@ -176,7 +176,7 @@ class BulletWorld(World):
             return False
         return len(pybullet.getContactPoints(bodyA=self._ground, bodyB=body, physicsClientId=self._cid)) > 0
 
-    def close(self) -> None:
+    def _release(self) -> None:
         if self._cid >= 0:
             try:
                 pybullet.disconnect(physicsClientId=self._cid)

@@ -482,7 +482,7 @@ class MujocoWorld(World):
         return bool(np.any(((geom[:, 0] == gg) & (owner[geom[:, 1]] == body))
                            | ((geom[:, 1] == gg) & (owner[geom[:, 0]] == body))))
 
-    def close(self) -> None:
+    def _release(self) -> None:
         self._clear()
         self._cache.clear()
         if self._rollout is not None:
