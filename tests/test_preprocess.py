@@ -1,5 +1,7 @@
 """Preprocessing: the V-HACD voxel budget and the decomposition of a small hollow object."""
 
+import time
+
 import numpy as np
 import pytest
 import trimesh
@@ -84,3 +86,28 @@ def test_a_soup_of_many_parts_goes_to_the_decomposer_without_splitting_it():
     soup = trimesh.util.concatenate(cubes)
     kept, rest = _split_convex_parts(soup)
     assert kept == [] and rest is soup
+
+
+def test_simplify_many_parts_is_vectorised_and_keeps_small_parts():
+    """Regression (fuzzing, 2026-12-17): a million-face copy of a dev table with 27,730 parts
+    spent 50 s in ``mesh.split``/``concatenate`` before any decimation.  30,000 separate boxes
+    (360k faces) must now simplify in seconds, to about the target, and a small part next to a
+    dense one is kept exactly while the dense one takes the budget."""
+    from chair_imagination.preprocess import simplify
+
+    box = trimesh.creation.box([0.01] * 3)
+    i = np.arange(30_000)
+    centres = 0.02 * np.stack([i % 100, i // 100 % 100, i // 10_000], axis=1)
+    soup = trimesh.Trimesh((box.vertices[None] + centres[:, None]).reshape(-1, 3),
+                           (box.faces[None] + 8 * i[:, None, None]).reshape(-1, 3), process=False)
+    t0 = time.perf_counter()
+    out = simplify(soup, 20_000)
+    assert time.perf_counter() - t0 < 10
+    assert 10_000 <= len(out.faces) <= 22_000
+
+    sphere = trimesh.creation.icosphere(6)                      # 81,920 faces
+    box = trimesh.creation.box([0.1] * 3).apply_translation([3, 0, 0])
+    out = simplify(trimesh.util.concatenate([sphere, box]), 5_000)
+    parts = sorted(out.split(only_watertight=False), key=lambda p: len(p.faces))
+    assert len(parts) == 2 and len(parts[0].faces) == 12 and np.allclose(parts[0].bounds, box.bounds)
+    assert 2_000 <= len(parts[1].faces) <= 5_500

@@ -348,28 +348,48 @@ def canonical_axes(vertices_box_m: np.ndarray, faces: np.ndarray, extents_m: np.
 def simplify(mesh: trimesh.Trimesh, target_faces: int, min_part_faces: int = 200) -> trimesh.Trimesh:
     """Quadric decimation of a dense mesh to about ``target_faces`` faces.
 
-    Each connected part is decimated on its own, with a share of the budget proportional to its
-    faces (at least ``min_part_faces``): decimating a whole multi-part mesh by 95 % or more breaks
-    it into fragments (a 19-part chair became 177 pieces), which defeats the per-part hulls.
+    Each connected part (faces joined by shared edges) is decimated on its own, with a share of
+    the budget proportional to its faces (at least ``min_part_faces``): decimating a whole
+    multi-part mesh by 95 % or more breaks it into fragments (a 19-part chair became 177
+    pieces), which defeats the per-part hulls.  Parts already within their share are kept as
+    they are; when those alone hold more than ``target_faces`` faces (a triangle soup, a scan of
+    thousands of fragments) they are decimated together, as one mesh.
+
+    Parts are handled as index arrays, never as one ``Trimesh`` each: a million-face mesh of
+    28,000 fragments took 50 s in ``mesh.split`` and ``concatenate`` alone, and a soup of a
+    million separate triangles would make a million objects.
     """
     import fast_simplification
 
-    parts = mesh.split(only_watertight=False)
-    if not parts:
+    f = np.asarray(mesh.faces, np.int64)
+    v = np.asarray(mesh.vertices, np.float64)
+    if len(f) == 0:
         return mesh
-    total = sum(len(p.faces) for p in parts)
-    out = []
-    for p in parts:
-        budget = max(min_part_faces, int(target_faces * len(p.faces) / total))
-        if len(p.faces) <= budget:
-            out.append(p)
-            continue
-        v, f = fast_simplification.simplify(
-            np.asarray(p.vertices, np.float64), np.asarray(p.faces, np.int64),
-            target_reduction=1.0 - budget / len(p.faces))
-        q = trimesh.Trimesh(v, f, process=False)
-        out.append(q if len(q.faces) else p)
-    merged = trimesh.util.concatenate(out) if len(out) > 1 else out[0]
+    labels = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(f))
+    sizes = np.bincount(labels)
+    budgets = np.maximum(min_part_faces, (target_faces * sizes / len(f)).astype(np.int64))
+    big = np.flatnonzero(sizes > budgets)
+    order = np.argsort(labels, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+
+    def decimate(faces: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
+        used, inverse = np.unique(faces, return_inverse=True)
+        pv, pf = v[used], inverse.reshape(-1, 3)
+        if len(pf) <= budget:
+            return pv, pf
+        qv, qf = fast_simplification.simplify(pv, pf, target_reduction=1.0 - budget / len(pf))
+        return (qv, qf) if len(qf) else (pv, pf)  # never lose a part to the decimator
+
+    pieces = [decimate(f[order[starts[i]:starts[i + 1]]], int(budgets[i])) for i in big]
+    small = ~np.isin(labels, big)
+    if small.any():
+        kept = f[small]
+        # Many small parts together may still be far above the target: their share of it.
+        share = len(kept) if len(kept) <= target_faces else max(min_part_faces, int(target_faces * len(kept) / len(f)))
+        pieces.append(decimate(kept, share))
+    offsets = np.cumsum([0] + [len(pv) for pv, _ in pieces])
+    merged = trimesh.Trimesh(np.vstack([pv for pv, _ in pieces]),
+                             np.vstack([pf + o for (_, pf), o in zip(pieces, offsets)]), process=False)
     return merged if len(merged.faces) else mesh
 
 
