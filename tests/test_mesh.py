@@ -75,3 +75,25 @@ def test_missing_and_directory(tmp_path):
         load_mesh(tmp_path / "nope.obj")
     with pytest.raises(InputError, match="is a directory"):
         load_mesh(tmp_path)
+
+
+@pytest.mark.parametrize("ext", ["ply", "stl", "glb"])
+def test_one_wild_vertex_is_not_called_flat(tmp_path, ext):
+    """Regression (fuzzing, 2026-12-17): a byte flip that set a float32 exponent (1.5e38) made
+    a dev mesh 'flat (all faces lie in one plane)'; the message must point at the coordinates."""
+    sphere = trimesh.creation.icosphere(3, radius=0.4)
+    v = np.array(sphere.vertices)
+    v[17, 1] = 1.5e38
+    path = tmp_path / f"wild.{ext}"
+    trimesh.Trimesh(v, sphere.faces, process=False).export(path)
+    with pytest.raises(InputError, match=r"a few vertices lie far from the rest.*corrupt coordinates") as err:
+        load_mesh(path)
+    assert "flat" not in str(err.value)
+
+
+def test_a_flat_sheet_is_still_flat(tmp_path):
+    grid = trimesh.creation.box([1.0, 1.0, 0.0])
+    path = tmp_path / "sheet.stl"
+    grid.export(path)
+    with pytest.raises(InputError, match=r"flat \(all faces lie in one plane\)"):
+        load_mesh(path)

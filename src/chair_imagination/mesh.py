@@ -246,6 +246,13 @@ def validate_mesh(mesh: trimesh.Trimesh, name: str) -> None:
         except np.linalg.LinAlgError:
             raise InputError(f"{name}: degenerate geometry (its extent cannot be computed)") from None
     if not singular[-1] > 1e-9 * singular[0]:
+        # A few wild vertices (a flipped exponent byte: 1e38) also make the cloud look flat to
+        # the rank test, since the object's own thickness is then below its rounding; say so.
+        lo, hi = np.percentile(used, [1, 99], axis=0)
+        core = float((hi - lo).max())
+        if core > 0 and largest > 1e3 * core:
+            raise InputError(f"{name}: a few vertices lie far from the rest (the mesh is {largest:.3g} across, "
+                             f"but 98% of its vertices lie within {core:.3g}): corrupt coordinates?")
         raise InputError(f"{name}: flat (all faces lie in one plane): no volume")
 
 
