@@ -35,6 +35,9 @@ from chair_imagination.preprocess import prepare
 from chair_imagination.settings import Settings
 from chair_imagination.synthetic import make_object
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import fuzzcases as fc  # noqa: E402  (the subdivision is shared with the fuzz test and benchmark)
+
 CLI = [sys.executable, "-m", "chair_imagination.cli", "classify"]
 CI = Settings.preset("ci")
 
@@ -526,11 +529,7 @@ def _dense_bowl(min_faces=500_000) -> trimesh.Trimesh:
     """A toy-size (7 cm) bowl subdivided to >= ``min_faces`` faces, with scan-like noise."""
     m, _ = make_object("bowl", np.random.default_rng(0))
     m.apply_scale(0.07 / m.extents.max())
-    v, f = m.vertices, m.faces
-    while len(f) * 4 <= min_faces:
-        v, f = trimesh.remesh.subdivide(v, f)
-    k = -(-(min_faces - len(f)) // 3)
-    v, f = trimesh.remesh.subdivide(v, f, face_index=np.arange(k))
+    v, f = fc.subdivide_to(m.vertices, m.faces, min_faces)
     v = v + np.random.default_rng(1).normal(scale=1e-5, size=v.shape)
     return trimesh.Trimesh(v, f, process=False)
 
