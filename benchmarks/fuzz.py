@@ -44,6 +44,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
+import environment  # noqa: E402  - benchmarks/environment.py
 import fuzzcases as fc  # noqa: E402
 
 ARGS = ("--json", "--preset", "ci")
@@ -98,7 +99,7 @@ def forked(fn, folder: Path, timeout: float) -> fc.Outcome:
 
 
 def _load_only(path: Path):
-    from chair_imagination.mesh import InputError, load_mesh
+    from chair_imagination.io import InputError, load_mesh
 
     try:
         load_mesh(path)
@@ -109,7 +110,7 @@ def _load_only(path: Path):
 
 
 def _load_and_prepare(path: Path):
-    from chair_imagination.mesh import InputError, load_mesh
+    from chair_imagination.io import InputError, load_mesh
     from chair_imagination.preprocess import prepare
     from chair_imagination.settings import Settings
 
@@ -158,7 +159,7 @@ def memory_runs(dataset: Path, folder: Path) -> list[dict]:
     """Peak RSS of fresh ``classify`` runs on a dev chair subdivided to 2M, ~4.99M and 5.1M faces."""
     import trimesh
 
-    from chair_imagination.mesh import MAX_FACES
+    from chair_imagination.io import MAX_FACES
 
     rows = list(csv.DictReader((dataset / "labels.csv").open()))
     src = next(dataset / r["file"] for r in rows if r["label"] == "chair" and r["file"].endswith(".ply"))
@@ -221,7 +222,7 @@ def main() -> None:
 
     import chair_imagination.cli  # noqa: F401 - the zygote: children start with it imported
     import chair_imagination.pipeline  # noqa: F401
-    import chair_imagination.preprocess  # noqa: F401
+    import chair_imagination.preprocess  # noqa: F401 - also in the zygote
 
     work = Path(tempfile.mkdtemp(prefix="fuzz-"))
     os.environ["CHAIR_IMAGINATION_CACHE"] = str(work / "cache")  # never the user's cache
@@ -249,6 +250,7 @@ def main() -> None:
                 fuzz_wall_s=round(fuzz_s), dataset=str(a.dataset), n_sources=len(sources),
                 machine=f"{os.cpu_count()} cores, "
                         f"{os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.0f} GiB")
+    meta["environment"] = environment.record()
     a.out.with_suffix(".json").write_text(json.dumps(dict(meta=meta, cases=results, memory=mem), indent=1))
     md = [f"# Fuzz benchmark {meta['date']}", "",
           f"{len(results)} cases (seed {a.seed}) from the {len(sources)} dev meshes, {meta['machine']}, "

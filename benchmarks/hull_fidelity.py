@@ -34,7 +34,7 @@ def one(task: dict, preset: str) -> dict:
 
     from chair_imagination import Settings
     from chair_imagination.fidelity import filled_share_along
-    from chair_imagination.mesh import load_mesh
+    from chair_imagination.io import load_mesh
     from chair_imagination.preprocess import prepare, refined_hulls
 
     mesh = load_mesh(task["path"])

@@ -52,7 +52,7 @@ def run_one(task: dict, preset: str) -> dict:
     import trimesh
 
     from chair_imagination import Settings, imagine
-    from chair_imagination.mesh import load_mesh
+    from chair_imagination.io import load_mesh
 
     mesh = load_mesh(task["path"])
     R = np.asarray(task["R"])

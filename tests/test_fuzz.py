@@ -23,10 +23,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 import trimesh
 
-from chair_imagination.mesh import InputError, load_mesh
+from chair_imagination.io import InputError, load_mesh
 from chair_imagination.preprocess import prepare
 from chair_imagination.settings import Settings
 

@@ -32,7 +32,7 @@ def test_generated_chair_is_a_chair_with_the_right_up_vector(chair_verdict):
     up = np.array(v.functional_pose.up_in_mesh_frame)
     assert 1 - up @ _example_up() <= 0.01  # the paper's criterion
     # The pose maps the mesh onto the floor: its lowest point at z = 0 (within hull tolerance).
-    from chair_imagination.mesh import load_mesh
+    from chair_imagination.io import load_mesh
 
     m = load_mesh(default_example())
     R = np.array(v.functional_pose.rotation_world_from_mesh)

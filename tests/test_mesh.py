@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from chair_imagination.mesh import InputError, load_mesh
+from chair_imagination.io import InputError, load_mesh
 
 
 @pytest.fixture

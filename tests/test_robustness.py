@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from chair_imagination.mesh import InputError, load_mesh
+from chair_imagination.io import InputError, load_mesh
 from chair_imagination.preprocess import prepare
 from chair_imagination.settings import Settings
 from chair_imagination.synthetic import make_object

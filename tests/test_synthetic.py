@@ -347,7 +347,7 @@ def _n_pieces(mesh: trimesh.Trimesh) -> int:
 
 
 def _merged(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """The mesh as the loader (chair_imagination.mesh) hands it on: duplicate vertices merged."""
+    """The mesh as the loader (chair_imagination.io) hands it on: duplicate vertices merged."""
     out = trimesh.Trimesh(vertices=mesh.vertices.copy(), faces=mesh.faces.copy(), process=False)
     out.merge_vertices()
     return out

@@ -10,7 +10,7 @@ Articulated Human Body" (Wu, Misra, Chirikjian, ICRA 2020)::
 """
 
 from ._version import __version__
-from .mesh import InputError, load_mesh
+from .io import InputError, load_mesh
 from .pipeline import imagine
 from .settings import Settings, SettingsError
 from .verdict import Verdict

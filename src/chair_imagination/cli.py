@@ -137,7 +137,7 @@ def classify(
 ):
     """Decide whether MESH is a chair, and how to stand it so a person can sit."""
     _reserve_stdout()
-    from .mesh import InputError
+    from .io import InputError
     from .pipeline import default_example, imagine
     from .settings import SettingsError
 
@@ -235,7 +235,7 @@ def evaluate(
     import contextlib
 
     from .evaluation import evaluate as run_evaluation
-    from .mesh import InputError
+    from .io import InputError
     from .evaluation.report import summary_text
     from .settings import SettingsError
 
@@ -279,7 +279,7 @@ def calibrate(
     """Tune the sitting-model and decision thresholds on a labelled training set."""
     _reserve_stdout()
     from .evaluation.calibrate import calibrate as run_calibration
-    from .mesh import InputError
+    from .io import InputError
     from .settings import SettingsError
 
     try:

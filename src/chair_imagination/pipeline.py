@@ -15,7 +15,7 @@ import trimesh
 from . import affordance
 from ._version import __version__
 from .agent import build_agent
-from .mesh import InputError, _as_single_mesh as as_single_mesh, load_mesh, validate_mesh
+from .io import InputError, as_single_mesh, load_mesh, validate_mesh
 from .physics import make_world
 from .preprocess import prepare
 from .settings import DEFAULT_PRESET, Settings
@@ -134,7 +134,7 @@ def imagine(mesh_or_path: MeshInput, settings: Settings | None = None,
         mesh = (as_single_mesh(mesh_or_path, label, "scene") if isinstance(mesh_or_path, trimesh.Scene)
                 else mesh_or_path.copy())
         if units != "m" or scale != 1.0:
-            from .mesh import UNITS_M
+            from .io import UNITS_M
 
             mesh.apply_scale(UNITS_M[units] * scale)
         validate_mesh(mesh, label)

@@ -47,7 +47,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from .mesh import InputError
+from .io import InputError
 from ._proc import atomic_write_bytes, die_with_parent, quiet_stdout
 from .settings import PreprocessSettings
 
@@ -119,7 +119,7 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     Parameters
     ----------
     mesh : trimesh.Trimesh
-        Validated input mesh, metres, file frame (see :func:`chair_imagination.mesh.load_mesh`).
+        Validated input mesh, metres, file frame (see :func:`chair_imagination.io.load_mesh`).
     settings : PreprocessSettings
     name : str
         Used in error messages and diagnostics.

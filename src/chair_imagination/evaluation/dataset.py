@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..mesh import InputError
+from ..io import InputError
 
 __all__ = ["DatasetRow", "read_labels"]
 

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .._proc import atomic_write_text, safe_id
-from ..mesh import InputError
+from ..io import InputError
 from ..settings import DEFAULT_PRESET, Settings
 from .dataset import DatasetRow, read_labels
 from .executors import LocalExecutor
