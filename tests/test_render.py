@@ -10,6 +10,7 @@ from PIL import Image, ImageSequence
 
 from chair_imagination import Settings, imagine
 from chair_imagination import render as R
+from chair_imagination.render import figures as F
 from chair_imagination.pipeline import Imagination, default_example
 from chair_imagination.sitting import PoseOutcome
 from chair_imagination.synthetic import make_object
@@ -73,7 +74,7 @@ def test_chair_renders_three_readable_files(chair, tmp_path):
     assert len(np.unique(view.reshape(-1, 3), axis=0)) > 500  # shaded, not blank
     assert _wood_fraction(view) > 0.01  # the object is in view ...
     assert _agent_fraction(view) > 0.01  # ... and so is the sitting agent
-    assert _band_colour(img) == R._GREEN
+    assert _band_colour(img) == F._GREEN
 
     sheet = np.asarray(Image.open(files[1]).convert("RGB")).astype(int)
     tw, th = R.RenderOptions().tile_size_px
@@ -113,10 +114,10 @@ def test_non_chair_shows_the_best_attempt(table, tmp_path):
     files, _ = _render(table, tmp_path / "r")
     assert [f.name for f in files] == ["functional_pose.png", "stable_poses.png", "sitting.gif"]
     img, view = _view(files[0])
-    assert _band_colour(img) == R._RED  # "best attempt — not a chair"
+    assert _band_colour(img) == F._RED  # "best attempt — not a chair"
     title = img[8:36]
-    red = (np.abs(title - np.array(R._RED)).sum(-1) < 60).mean()
-    green = (np.abs(title - np.array(R._GREEN)).sum(-1) < 60).mean()
+    red = (np.abs(title - np.array(F._RED)).sum(-1) < 60).mean()
+    green = (np.abs(title - np.array(F._GREEN)).sum(-1) < 60).mean()
     assert red > 0.01 and green == 0
     assert _wood_fraction(view) > 0.005 and _agent_fraction(view) > 0.005
 
@@ -132,7 +133,7 @@ def test_no_trial_still_renders_the_object(table, tmp_path):
     files = R.render_imagination(im, tmp_path / "skipped", quick)
     assert [f.name for f in files] == ["functional_pose.png", "stable_poses.png"]
     img, view = _view(files[0])
-    assert _band_colour(img) == R._RED and _wood_fraction(view) > 0.005 and _agent_fraction(view) == 0
+    assert _band_colour(img) == F._RED and _wood_fraction(view) > 0.005 and _agent_fraction(view) == 0
 
     # No stable pose at all.
     im = Imagination(**{**im.__dict__, "poses": [], "outcomes": []})
