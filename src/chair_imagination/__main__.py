@@ -2,4 +2,5 @@
 
 from .cli import app
 
-app(prog_name="chair-imagination")
+if __name__ == "__main__":
+    app(prog_name="chair-imagination")
