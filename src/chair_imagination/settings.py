@@ -99,8 +99,9 @@ _RANGES: dict[str, dict[str, object]] = {
     "sitting": {
         **dict.fromkeys(("yaw_count", "position_count", "steps", "solver_iterations", "settle_window_steps"),
                         _at_least_one),
-        **dict.fromkeys(("time_step_s", "gravity_mps2", "settle_base_speed_mps", "settle_joint_speed_rad_s"),
-                        _positive),
+        **dict.fromkeys(("time_step_s", "gravity_mps2", "settle_base_speed_mps", "settle_joint_speed_rad_s",
+                         "seat_depth_cell_m", "support_cell_m"), _positive),
+        "check_every_steps": _at_least_one, "seat_gap_bridge_m": _non_negative,
         **dict.fromkeys(("tumbled_link_score", "sit_offset_fraction", "drop_height_m", "backrest_rise_m", "backrest_seat_ahead_m",
                          "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps"), _non_negative),
     },
@@ -481,6 +482,16 @@ class SittingSettings:
         of the simulated steps.  0 turns the test off.
     tumbled_after_steps : int
         The first step at which the tumbled test applies (after the drop and the landing).
+    check_every_steps : int
+        With ``early_stop``, how often (steps) the settle, fallen and tumbled tests are read (4).
+    seat_depth_cell_m : float
+        Cell of the top-surface raster that measures how deep inside a seat the thighs rest
+        (``AffordanceSettings.min_seat_depth_m``, ``skip_narrow_poses``; 0.01 m).
+    support_cell_m : float
+        Cell of the top-surface raster that decides unsupported poses and drop origins (0.02 m).
+    seat_gap_bridge_m : float
+        Gaps in a seat surface up to this width (between a bench's slats, between the hulls of
+        a decomposed seat) count as seat when measuring seat depth (0.04 m).
     skip_low_poses : bool
         Skip stable poses whose top is below ``AffordanceSettings.H_min``: no thigh contact can
         then lie inside the sitting-height window, so N = 0 there by construction.
@@ -529,6 +540,10 @@ class SittingSettings:
     fallen_pelvis_margin_m: float = 0.02
     tumbled_link_score: float = 5.0
     tumbled_after_steps: int = 100
+    check_every_steps: int = 4
+    seat_depth_cell_m: float = 0.01
+    support_cell_m: float = 0.02
+    seat_gap_bridge_m: float = 0.04
     skip_low_poses: bool = False
     prune_poses: bool = False
     skip_unsupported_poses: bool = False

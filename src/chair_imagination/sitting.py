@@ -157,7 +157,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     end = "steps"
     calm = 0
     steps = 0
-    check = 4
+    check = int(s.check_every_steps)
     total = int(s.steps)
     fallen_z = agent.pelvis_floor_height_m + s.fallen_pelvis_margin_m
     a = settings.affordance
@@ -196,7 +196,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
-    surface, depth = _seat_depth(obj, pose, spec.pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+    surface, depth = _seat_depth(obj, pose, spec.pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, s)
     seat_depth = []
     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH):
         pts = contacts.points(k)
@@ -215,7 +215,7 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
 _SURFACES: dict = {}
 
 
-def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float):
+def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float, s: SittingSettings):
     """(TopSurface, seat depth map) of a pose, cached per object (checked by identity)."""
     import weakref
 
@@ -224,11 +224,12 @@ def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float
         _SURFACES.clear()  # one object at a time per process: drop the previous one
         entry = (weakref.ref(obj), {})
         _SURFACES[id(obj)] = entry
-    key = (pose_index, pose.grid_index, round(pose.com_height_m, 9), lo_m, hi_m)
+    key = (pose_index, pose.grid_index, round(pose.com_height_m, 9), lo_m, hi_m, s.seat_depth_cell_m,
+           s.seat_gap_bridge_m)
     got = entry[1].get(key)
     if got is None:
-        surface = support.pose_surface(obj, pose, cell_m=0.01)
-        got = (surface, support.seat_depth_map(surface, lo_m, hi_m))
+        surface = support.pose_surface(obj, pose, cell_m=s.seat_depth_cell_m)
+        got = (surface, support.seat_depth_map(surface, lo_m, hi_m, bridge_m=s.seat_gap_bridge_m))
         entry[1][key] = got
     return got
 
@@ -344,7 +345,7 @@ def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> 
     found = support.backrest_origins(
         surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, facings, np.asarray(default),
         min_depth_m=agent.thigh_radius_m, rise_m=s.backrest_rise_m, gap_m=tuple(s.backrest_gap_m),
-        ahead_m=s.backrest_seat_ahead_m)
+        ahead_m=s.backrest_seat_ahead_m, bridge_m=s.seat_gap_bridge_m)
     return [default if o is None else (round(float(o[0]), 9), round(float(o[1]), 9)) for o in found]
 
 
@@ -391,20 +392,21 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
         # The support test and the drop origin read the same raster: build it once per pose.
-        surface = (support.pose_surface(obj, poses[k])
+        surface = (support.pose_surface(obj, poses[k], cell_m=s.support_cell_m)
                    if s.skip_unsupported_poses or s.drop_origin != "obb_centre" else None)
         if s.skip_unsupported_poses and not surface.supporting(
                 a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
         if s.skip_narrow_poses:
-            _, depth = _seat_depth(obj, poses[k], k, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+            _, depth = _seat_depth(obj, poses[k], k, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, s)
             if float(depth.max(initial=0.0)) < agent.thigh_radius_m:
                 outcomes[k] = PoseOutcome(k, "skipped_narrow", tops[k])
                 continue
         origin = (0.0, 0.0)
         if s.drop_origin != "obb_centre":
-            o = support.support_origin(surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M)
+            o = support.support_origin(surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M,
+                                       bridge_m=s.seat_gap_bridge_m)
             origin = (round(float(o[0]), 9), round(float(o[1]), 9))
         origins = [origin] * s.yaw_count
         if s.drop_origin == "backrest":

@@ -103,14 +103,15 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
     return TopSurface(float(lo[0]), float(lo[1]), cell_m, height, normal)
 
 
-def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction: float = 0.8) -> np.ndarray:
+def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction: float = 0.8,
+                   bridge_m: float = 0.04) -> np.ndarray:
     """The point nearest the z axis (x-y) along the middle of a seat-like top surface.
 
     "Along the middle": at least ``depth_fraction`` of the deepest point's distance from the edge
     of the supporting region (the mid-depth of a seat, where the paper's origin lies for an
     ordinary chair), so that a body lands in the seat rather than on its edge.  Returns (0, 0)
     when the z axis itself is over a supporting cell (ordinary chairs: the paper's origin) or
-    when nothing supports.
+    when nothing supports.  ``bridge_m``: see :func:`seat_depth_map`.
     """
     ok = surface.supporting(lo_m, hi_m)
     if not ok.any():
@@ -119,7 +120,7 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction
     j0 = int(round(-surface.y0 / surface.cell_m))
     if 0 <= i0 < ok.shape[0] and 0 <= j0 < ok.shape[1] and ok[i0, j0]:
         return np.zeros(2)
-    depth = seat_depth_map(surface, lo_m, hi_m)
+    depth = seat_depth_map(surface, lo_m, hi_m, bridge_m)
     good = depth >= depth_fraction * float(depth.max())
     X, Y = surface.centres()
     d2 = np.where(good, X * X + Y * Y, np.inf)
@@ -132,7 +133,8 @@ _HALF_SEAT_M = 0.3
 
 
 def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.ndarray, default_xy,
-                     *, min_depth_m: float, rise_m: float, gap_m: tuple, ahead_m: float) -> list:
+                     *, min_depth_m: float, rise_m: float, gap_m: tuple, ahead_m: float,
+                     bridge_m: float = 0.04) -> list:
     """Per facing direction, where on the seat a body facing that way has a backrest behind it.
 
     A person about to sit picks a spot on the seat with the back behind them.  For a body facing
@@ -157,7 +159,7 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     list of k (2,) float arrays, or None where no cell qualifies.
     """
     h = np.where(np.isfinite(surface.height_m), surface.height_m, -np.inf)
-    seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m) >= min_depth_m)
+    seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m, bridge_m) >= min_depth_m)
     out = []
     if not seat.any():
         return [None] * len(facings)
