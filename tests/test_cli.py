@@ -98,3 +98,42 @@ def test_imagine_accepts_a_scene_as_its_flattened_mesh():
         assert type(exc).__name__ == "InputError" and str(exc) == "empty.glb: the scene holds no geometry"
     else:
         raise AssertionError("an empty scene was accepted")
+
+
+def test_pose_matrix_and_apply_by_hand():
+    from chair_imagination.verdict import Pose
+
+    # A quarter turn about x (file y up -> world z up), then 1 m along x.
+    pose = Pose(rotation_world_from_mesh=[[1, 0, 0], [0, 0, -1], [0, 1, 0]], translation_world_from_mesh_m=[1, 0, 0.5],
+                up_in_mesh_frame=[0, 1, 0], com_height_m=0.5)
+    T = pose.matrix
+    assert T.shape == (4, 4) and np.allclose(T @ [0, 2, 0, 1], [1, 0, 2.5, 1])
+    box = trimesh.creation.box([0.2, 0.4, 0.6])  # 0.4 m along the file's y
+    up = pose.apply(box)
+    assert np.allclose(up.bounds, [[0.9, -0.3, 0.0], [1.1, 0.3, 0.4]])  # height 0.4 m, on the floor
+    assert np.allclose(pose.apply(box, on_floor=False).bounds[:, 2], [0.3, 0.7])
+    assert np.allclose(box.bounds, [[-0.1, -0.2, -0.3], [0.1, 0.2, 0.3]])  # the input is left as it was
+
+
+def test_export_upright_round_trip_on_the_bundled_chair(tmp_path):
+    out = tmp_path / "upright.glb"
+    run = _cli("classify", "--preset", "ci", "--json", "--export-upright", str(out), timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["is_chair"] and out.is_file()
+    mesh = trimesh.load(out, force="mesh")
+    assert abs(mesh.bounds[0, 2]) < 1e-6  # on the floor
+    tall = mesh.vertices[mesh.vertices[:, 2] > 0.8 * mesh.bounds[1, 2]]
+    assert tall[:, 0].mean() < mesh.vertices[:, 0].mean()  # the backrest behind a sitter facing +x
+    again = _cli("classify", str(out), "--preset", "ci", "--json", timeout=300)
+    up = np.array(json.loads(again.stdout)["functional_pose"]["up_in_mesh_frame"])
+    assert 1.0 - up @ [0.0, 0.0, 1.0] <= 0.01, up
+
+
+def test_export_upright_refuses_other_formats_and_non_chairs(tmp_path):
+    run = _cli("classify", "--preset", "ci", "--export-upright", str(tmp_path / "x.off"))
+    assert run.returncode == 2 and "--export-upright writes .glb, .obj, .ply, .stl files" in run.stderr
+    mesh, _ = make_object("box", np.random.default_rng(0))
+    mesh.apply_scale(0.07 / mesh.extents.max())  # toy size: no sitting trials, a second
+    mesh.export(tmp_path / "box.ply")
+    run = _cli("classify", str(tmp_path / "box.ply"), "--preset", "ci", "--export-upright", str(tmp_path / "up.ply"))
+    assert run.returncode == 0 and "not written: not a chair" in run.stderr and not (tmp_path / "up.ply").exists()

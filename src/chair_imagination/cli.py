@@ -133,6 +133,10 @@ def classify(
     workers: Optional[int] = typer.Option(None, "--workers", min=1, help="Processes for the sitting trials."),
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice."),
     render: Optional[Path] = typer.Option(None, "--render", help="Write renders of the imagination to this folder."),
+    export_upright: Optional[Path] = typer.Option(
+        None, "--export-upright",
+        help="For a chair: write the mesh (metres) turned into its functional pose to this file (.glb, .obj, "
+             ".ply or .stl): z up, lowest point on z = 0, the OBB centre on the z axis, a sitter facing +x."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks of internal errors."),
 ):
     """Decide whether MESH is a chair, and how to stand it so a person can sit."""
@@ -142,18 +146,22 @@ def classify(
     from .settings import SettingsError
 
     path = mesh if mesh is not None else default_example()
+    if export_upright is not None and export_upright.suffix.lower() not in UPRIGHT_SUFFIXES:
+        raise _fail(f"{export_upright}: --export-upright writes {', '.join(UPRIGHT_SUFFIXES)} files")
+    keep = render is not None or export_upright is not None
     try:
         s = load_settings(settings_file, preset, engine, workers, seed)
         with _StageProgress(enabled=not json_out) as progress:
-            result = imagine(path, s, units=units.value, scale=scale, keep=render is not None,
-                             progress=progress)
+            result = imagine(path, s, units=units.value, scale=scale, keep=keep, progress=progress)
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))
     except Exception as exc:  # noqa: BLE001 - one line unless --debug
         if debug:
             raise
         raise _fail(f"{path}: internal error: {type(exc).__name__}: {exc}", code=1)
-    verdict = result.verdict if render is not None else result
+    verdict = result.verdict if keep else result
+    if export_upright is not None:
+        _export_upright(result, export_upright, quiet=json_out)
     if render is not None:
         from .render import render_imagination
 
@@ -169,6 +177,27 @@ def classify(
         sys.stdout.write(verdict.to_json() + "\n")
     else:
         sys.stdout.write(verdict.summary() + "\n")
+
+
+#: Formats ``--export-upright`` writes (trimesh's exporters).
+UPRIGHT_SUFFIXES = (".glb", ".obj", ".ply", ".stl")
+
+
+def _export_upright(im, out: Path, quiet: bool) -> None:
+    """Write the imagination's mesh in its functional pose (a chair), or say why not."""
+    from ._proc import atomic_write_bytes
+
+    pose = im.verdict.functional_pose
+    if pose is None:
+        typer.echo(f"{out}: not written: not a chair, so no functional pose", err=True)
+        return
+    upright = pose.apply(im.mesh)
+    try:
+        atomic_write_bytes(out, upright.export(file_type=out.suffix.lower().lstrip(".")))
+    except OSError as exc:
+        raise _fail(f"{out}: could not write: {exc.strerror or exc}")
+    if not quiet:
+        typer.echo(f"upright mesh: {out}", err=True)
 
 
 class _StageProgress:

@@ -20,6 +20,8 @@ import numpy as np
 from ._proc import to_jsonable
 
 if TYPE_CHECKING:
+    import trimesh
+
     from .preprocess import PreparedObject
 
 __all__ = ["Pose", "StablePoseReport", "Verdict", "pose_in_mesh_frame"]
@@ -33,6 +35,26 @@ class Pose:
     translation_world_from_mesh_m: list
     up_in_mesh_frame: list
     com_height_m: float
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """(4, 4) homogeneous transform, mesh (metres, file axes) → world."""
+        T = np.eye(4)
+        T[:3, :3] = np.asarray(self.rotation_world_from_mesh, float)
+        T[:3, 3] = np.asarray(self.translation_world_from_mesh_m, float)
+        return T
+
+    def apply(self, mesh: "trimesh.Trimesh", on_floor: bool = True) -> "trimesh.Trimesh":
+        """A copy of ``mesh`` (metres, file axes, as :func:`~chair_imagination.io.load_mesh`
+        returns it) turned into this pose: world z up, and for the functional pose a sitter
+        facing +x.  The OBB centre stays on the world z axis (x = y = 0).  ``on_floor``: shift
+        along z so that the mesh's lowest point is exactly on z = 0 (the simulation rests the
+        collision hulls, which may lie a few millimetres off the mesh)."""
+        out = mesh.copy()
+        out.apply_transform(self.matrix)
+        if on_floor and len(out.vertices):
+            out.apply_translation([0.0, 0.0, -float(out.vertices[:, 2].min())])
+        return out
 
 
 @dataclass(frozen=True)
