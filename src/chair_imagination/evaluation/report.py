@@ -466,209 +466,13 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
     return "\n".join(out), details
 
 
-_CSS = """
-body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:1.2em 1.5em;color:#222}
-h1{margin:0 0 .3em}h2{margin:1.2em 0 .4em;font-size:1.2em}
-table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #d4d4d4;padding:3px 7px;text-align:left}
-th{background:#f3f3f3}.note{color:#666;font-size:12px;margin:.3em 0;max-width:60em}
-.ci{color:#777;font-size:11px}table.run td{font-family:ui-monospace,monospace;font-size:12px;word-break:break-all}
-ol.rule{max-width:60em;font-size:14px;margin:.3em 0}.cats-box{max-height:24em;overflow-y:auto}
-.top{display:flex;flex-wrap:wrap;gap:1.5em;align-items:flex-start}
-.plots{display:flex;flex-wrap:wrap;gap:.8em;margin-top:1em}.plots img{max-height:300px;border:1px solid #eee}
-table.confusion td{text-align:center;min-width:5em;font-weight:600}td.diag{background:#e3f3e3}td.off{background:#fbe4e4}
-#notice{display:none;background:#fff3cd;border:1px solid #e0c36a;padding:.5em .8em;margin:.5em 0}
-.wrap{display:flex;gap:1em;align-items:flex-start}
-#objects-box{flex:1 1 55%;min-width:0;overflow-x:auto}
-#objects th[data-type]{cursor:pointer;user-select:none;white-space:nowrap}
-#objects th[data-type]:hover{background:#e6e6e6}
-#objects th.asc::after{content:' \\25B2';font-size:10px}#objects th.desc::after{content:' \\25BC';font-size:10px}
-#objects tbody tr{cursor:pointer}#objects tbody tr:hover{outline:2px solid #9bb8e0}
-#objects tbody tr.selected{outline:3px solid #3a6fc4;background:#eaf1fb}
-tr.st-wrong{background:#fdeaea}tr.st-error{background:#fff1d6}
-img.thumb{width:96px;height:64px;display:block;object-fit:cover;object-position:50% 55%}.none{color:#aaa}
-.file{font-family:ui-monospace,monospace;font-size:12px;word-break:break-all;display:inline-block;min-width:12em}
-.errmsg{color:#9a4a00;font-size:11px;max-width:40em}
-.badge{padding:0 6px;border-radius:8px;font-size:11px;font-weight:600}
-.badge.ok{background:#d8f0d8;color:#1e6b2a}.badge.wrong{background:#f7caca;color:#8a1c1c}
-.badge.error{background:#ffd98a;color:#6b4500}
-#detail{flex:0 0 40%;position:sticky;top:.5em;max-height:calc(100vh - 1em);overflow:auto;border:1px solid #ccc;
- padding:.6em .9em;background:#fff;box-shadow:0 2px 10px rgba(0,0,0,.08)}
-#detail[hidden]{display:none}#detail h3{margin:.2em 0 .4em;font-size:15px;word-break:break-all}
-#detail figure{margin:.5em 0}#detail figure img,#detail figure video{max-width:100%;border:1px solid #eee}
-#detail figcaption{font-size:11px;color:#666}#detail dl{display:grid;grid-template-columns:max-content 1fr;
- gap:2px 10px;font-size:13px;margin:.3em 0}#detail dt{color:#666}#detail dd{margin:0}
-#detail .close{float:right;cursor:pointer;border:1px solid #bbb;background:#f6f6f6;border-radius:4px}
-#detail pre{white-space:pre-wrap;background:#fff6e0;padding:.4em;font-size:12px}
-"""
 
-# Sorting, the detail panel and a self-check (images that did not load are reported on the page
-# and as data attributes of <body>: data-images-total / -loaded / -failed, data-rows).
-_JS = r"""
-(function () {
-  'use strict';
-  var data = JSON.parse(document.getElementById('objects-data').textContent);
-  var table = document.getElementById('objects');
-  var tbody = table.tBodies[0];
-  var panel = document.getElementById('detail');
-  var sortCol = -1, sortDir = 1;
+def _asset(name: str) -> str:
+    """A file of ``evaluation/assets`` (the page's CSS and JS, inlined so the page stands alone)."""
+    from importlib.resources import files
 
-  function sortKey(tr, col, type) {
-    var v = tr.cells[col].getAttribute('data-v');
-    if (type === 'str') return v.toLowerCase();
-    return v === '' ? null : parseFloat(v);
-  }
-  function sortBy(th) {
-    var col = th.cellIndex, type = th.getAttribute('data-type');
-    sortDir = (sortCol === col) ? -sortDir : 1;
-    sortCol = col;
-    var rows = Array.prototype.slice.call(tbody.rows);
-    rows.sort(function (a, b) {
-      var ka = sortKey(a, col, type), kb = sortKey(b, col, type);
-      if (ka === null || kb === null) {            // missing values last, either direction
-        if (ka !== kb) return ka === null ? 1 : -1;
-      } else if (ka < kb) { return -sortDir; } else if (ka > kb) { return sortDir; }
-      return a.getAttribute('data-i') - b.getAttribute('data-i');  // stable: default order
-    });
-    rows.forEach(function (r) { tbody.appendChild(r); });
-    Array.prototype.forEach.call(table.tHead.rows[0].cells, function (c) { c.classList.remove('asc', 'desc'); });
-    th.classList.add(sortDir > 0 ? 'asc' : 'desc');
-    table.setAttribute('data-sorted', col + ':' + (sortDir > 0 ? 'asc' : 'desc'));
-  }
-  table.tHead.addEventListener('click', function (e) {
-    var th = e.target.closest('th');
-    if (th && th.getAttribute('data-type')) sortBy(th);
-  });
+    return files(__package__).joinpath("assets", name).read_text(encoding="utf-8")
 
-  function el(tag, text, cls) {
-    var e = document.createElement(tag);
-    if (text !== undefined && text !== null) e.textContent = String(text);
-    if (cls) e.className = cls;
-    return e;
-  }
-  function fmt(x, digits) {
-    if (x === null || x === undefined) return '–';
-    if (typeof x === 'number') return digits === 0 ? String(x) : String(Number(x.toPrecision(digits || 3)));
-    return String(x);
-  }
-  function show(i) {
-    var o = data[i];
-    if (!o) return;
-    Array.prototype.forEach.call(tbody.rows, function (r) {
-      r.classList.toggle('selected', +r.getAttribute('data-i') === i);
-    });
-    panel.innerHTML = '';
-    var close = el('button', 'close ×', 'close');
-    close.addEventListener('click', hide);
-    panel.appendChild(close);
-    panel.appendChild(el('h3', o.file));
-    var dl = el('dl');
-    function row(k, v) { dl.appendChild(el('dt', k)); dl.appendChild(el('dd', v)); }
-    row('label', o.label); row('category', o.category || '–'); row('verdict', o.verdict + ' (' + o.status + ')');
-    row('S', fmt(o.S)); row('N', fmt(o.N, 0)); row('candidate pose', fmt(o.candidate, 0));
-    if (o.best_trial) {
-      var b = o.best_trial;
-      row('best trial', 'pose ' + b.pose_index + ', yaw ' + fmt(b.yaw_rad * 180 / Math.PI) + '°, J ' + fmt(b.J) +
-          ', L ' + fmt(b.L) + ', H ' + fmt(b.H_m) + ' m, ' + b.end + ' after ' + b.steps + ' steps');
-    }
-    if (o.up) row('up (mesh frame)', o.up.map(function (v) { return fmt(v); }).join(', '));
-    if (o.up_true) row('up (truth)', o.up_true.map(function (v) { return fmt(v); }).join(', '));
-    if (o.pose_error_deg !== null && o.pose_error_deg !== undefined) row('pose error', fmt(o.pose_error_deg) + '°');
-    if (o.hull_fidelity) {
-      var hf = o.hull_fidelity;
-      row('hull fill', fmt(100 * hf.filled_share) + ' % of the footprint (' + fmt(hf.filled_m2) + ' m²; ' +
-          fmt(100 * hf.filled_share_before) + ' % before refinement, ' + hf.n_split + ' hulls split)');
-    }
-    row('time', fmt(o.time_s) + ' s');
-    row('path', o.path || o.file);
-    panel.appendChild(dl);
-    if (o.error) panel.appendChild(el('pre', o.error + (o.error_detail ? '\n' + o.error_detail : '')));
-    if (o.render_error) panel.appendChild(el('pre', 'render failed: ' + o.render_error));
-    (o.warnings || []).forEach(function (w) { panel.appendChild(el('p', 'warning: ' + w, 'note')); });
-    if (!o.renders.length && !o.render_error) panel.appendChild(el('p', 'no renders (evaluate renders the misclassified objects; --render all renders every object)', 'note'));
-    o.renders.forEach(function (url) {
-      var fig = el('figure'), name = decodeURIComponent(url.split('/').pop());
-      var media;
-      if (/\.(mp4|webm)$/i.test(url)) {
-        media = el('video'); media.controls = true; media.loop = true; media.muted = true;
-      } else {
-        media = el('img'); media.alt = name;
-      }
-      media.src = url;
-      var a = el('a'); a.href = url; a.target = '_blank'; a.appendChild(media);
-      fig.appendChild(a); fig.appendChild(el('figcaption', name));
-      panel.appendChild(fig);
-    });
-    if (o.stable_poses.length) {
-      var t = el('table'), h = t.insertRow();
-      ['#', 'status', 'N', 'mean H m', 'S', 'top m', 'drops'].forEach(function (s) { h.appendChild(el('th', s)); });
-      o.stable_poses.forEach(function (p) {
-        var r = t.insertRow();
-        [p.i + (p.i === o.candidate ? ' ★' : ''), p.status, p.N === null ? '–' : p.N + '/' + p.n, fmt(p.H, 2),
-         fmt(p.S), fmt(p.top, 2), fmt(p.drops, 0)].forEach(function (s) { r.insertCell().textContent = s; });
-      });
-      panel.appendChild(el('h4', 'stable poses')); panel.appendChild(t);
-    }
-    panel.hidden = false;
-    panel.setAttribute('data-file', o.file);
-    checkImages(panel, panel);
-    if (history.replaceState) history.replaceState(null, '', '#obj=' + encodeURIComponent(o.file));
-  }
-  function hide() {
-    panel.hidden = true;
-    Array.prototype.forEach.call(tbody.rows, function (r) { r.classList.remove('selected'); });
-    if (history.replaceState) history.replaceState(null, '', location.pathname + location.search);
-  }
-  tbody.addEventListener('click', function (e) {
-    var tr = e.target.closest('tr');
-    if (tr && !e.target.closest('a')) show(+tr.getAttribute('data-i'));
-  });
-  tbody.addEventListener('keydown', function (e) {
-    var tr = e.target.closest('tr');
-    if (tr && (e.key === 'Enter' || e.key === ' ')) { e.preventDefault(); show(+tr.getAttribute('data-i')); }
-  });
-  document.addEventListener('keydown', function (e) { if (e.key === 'Escape' && !panel.hidden) hide(); });
-
-  // Self-check: count images that loaded (naturalWidth > 0) once they have all settled.
-  function checkImages(root, target) {
-    var imgs = Array.prototype.slice.call(root.querySelectorAll('img'));
-    target.setAttribute('data-images-state', 'pending');
-    return Promise.all(imgs.map(function (img) {
-      return img.complete ? null : new Promise(function (ok) {
-        img.addEventListener('load', ok); img.addEventListener('error', ok);
-      });
-    })).then(function () {
-      var good = imgs.filter(function (img) { return img.naturalWidth > 0; });
-      target.setAttribute('data-images-total', imgs.length);
-      target.setAttribute('data-images-loaded', good.length);
-      target.setAttribute('data-images-failed', imgs.length - good.length);
-      target.setAttribute('data-images-state', 'done');
-      return imgs.filter(function (img) { return img.naturalWidth === 0; });
-    });
-  }
-  document.body.setAttribute('data-rows', tbody.rows.length);
-  var m = /^#obj=(.*)$/.exec(location.hash);
-  if (m) {
-    var want = decodeURIComponent(m[1]);
-    for (var i = 0; i < data.length; i++) if (data[i].file === want) {
-      show(i);
-      var tr = tbody.querySelector('tr[data-i="' + i + '"]');
-      if (tr && tr.scrollIntoView) tr.scrollIntoView({block: 'center'});
-      break;
-    }
-  }
-  window.addEventListener('load', function () {
-    checkImages(document, document.body).then(function (bad) {
-      var eager = bad.filter(function (img) { return img.loading !== 'lazy'; });
-      if (eager.length) {
-        var n = document.getElementById('notice');
-        n.textContent = eager.length + ' image(s) did not load (moved or missing files?), e.g. ' +
-          eager[0].getAttribute('src');
-        n.style.display = 'block';
-      }
-    });
-  });
-})();
-"""
 
 
 def write_report(rows: list[dict], metrics: dict, out_dir: Path) -> Path:
@@ -706,7 +510,7 @@ def write_report(rows: list[dict], metrics: dict, out_dir: Path) -> Path:
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>chair-imagination report</title>
-<style>{_CSS}</style></head>
+<style>{_asset("report.css")}</style></head>
 <body>
 <h1>chair-imagination evaluation</h1>
 <div id="notice" role="alert"></div>
@@ -730,7 +534,7 @@ Click a column header to sort, a row to see its renders.</p>
 </div>
 <script type="application/json" id="objects-data">{_script_json(details)}</script>
 <script type="application/json" id="metrics">{_script_json(metrics_small)}</script>
-<script>{_JS}</script>
+<script>{_asset("report.js")}</script>
 </body></html>
 """
     return atomic_write_text(out_dir / "report.html", doc)
