@@ -185,13 +185,13 @@ def test_evaluate_records_bad_input_crash_and_timeout_and_goes_on(tmp_path, monk
     write_dataset(tmp_path / "data", objects)
     real = evaluate_mod.evaluate_one
 
-    def patched(row, settings, trials_dir=None, render_dir=None, render="all"):
+    def patched(row, settings, *args):
         if row.file.endswith("segfault.obj"):  # what a crash in the physics engine's C code looks like
             faulthandler.disable()
             os.kill(os.getpid(), signal.SIGSEGV)
         if row.file.endswith("hang.obj"):
             time.sleep(3600)
-        return real(row, settings, trials_dir, render_dir, render)
+        return real(row, settings, *args)
 
     monkeypatch.setattr(evaluate_mod, "evaluate_one", patched)
     out = tmp_path / "out"
@@ -346,3 +346,21 @@ def test_evaluate_renders_the_misclassified_objects_by_default_mode(tmp_path):
         assert "render must be one of none, failures, all" in str(exc)
     else:
         raise AssertionError("a bad render mode was accepted")
+
+
+def test_evaluate_exports_every_chair_upright(tmp_path):
+    import shutil
+
+    from chair_imagination.pipeline import default_example
+
+    (tmp_path / "data" / "meshes").mkdir(parents=True)
+    shutil.copy(default_example(), tmp_path / "data" / "meshes" / "chair.obj")
+    objects = [("meshes/chair.obj", "chair", "chair", None), OBJECTS[3]]
+    write_dataset(tmp_path / "data", [OBJECTS[3]])
+    write_labels(tmp_path / "data" / "labels.csv", objects)
+    evaluate_mod.evaluate(tmp_path / "data", tmp_path / "out", CI, export_upright=True, render="none")
+    rows = {r["file"]: r for r in result_lines(tmp_path / "out")}
+    assert rows["meshes/chair.obj"]["is_chair"] and rows["meshes/chair.obj"]["upright"] == "upright/meshes_chair.obj.glb"
+    mesh = trimesh.load(tmp_path / "out" / rows["meshes/chair.obj"]["upright"], force="mesh")
+    assert abs(mesh.bounds[0, 2]) < 1e-6 and mesh.extents[2] > 0.5  # standing on the floor, seat and back up
+    assert "upright" not in rows[OBJECTS[3][0]]  # not a chair: nothing written

@@ -142,7 +142,7 @@ def classify(
     """Decide whether MESH is a chair, and how to stand it so a person can sit."""
     _reserve_stdout()
     from .io import InputError
-    from .pipeline import default_example, imagine
+    from .pipeline import UPRIGHT_SUFFIXES, default_example, imagine
     from .settings import SettingsError
 
     path = mesh if mesh is not None else default_example()
@@ -179,24 +179,17 @@ def classify(
         sys.stdout.write(verdict.summary() + "\n")
 
 
-#: Formats ``--export-upright`` writes (trimesh's exporters).
-UPRIGHT_SUFFIXES = (".glb", ".obj", ".ply", ".stl")
-
-
 def _export_upright(im, out: Path, quiet: bool) -> None:
     """Write the imagination's mesh in its functional pose (a chair), or say why not."""
-    from ._proc import atomic_write_bytes
+    from .pipeline import export_upright
 
-    pose = im.verdict.functional_pose
-    if pose is None:
-        typer.echo(f"{out}: not written: not a chair, so no functional pose", err=True)
-        return
-    upright = pose.apply(im.mesh)
     try:
-        atomic_write_bytes(out, upright.export(file_type=out.suffix.lower().lstrip(".")))
+        written = export_upright(im, out)
     except OSError as exc:
         raise _fail(f"{out}: could not write: {exc.strerror or exc}")
-    if not quiet:
+    if written is None:
+        typer.echo(f"{out}: not written: not a chair, so no functional pose", err=True)
+    elif not quiet:
         typer.echo(f"upright mesh: {out}", err=True)
 
 
@@ -246,6 +239,10 @@ def evaluate(
     seed: Optional[int] = typer.Option(None, "--seed", help="Seed of every random choice (default: the preset's, 0)."),
     timeout: float = typer.Option(1800.0, "--timeout", help="Per-object time limit (s)."),
     limit: Optional[int] = typer.Option(None, "--limit", help="Only the first N objects."),
+    export_upright: bool = typer.Option(
+        False, "--export-upright",
+        help="Write every object called chair in its functional pose to OUT/upright/<id>.glb (z up, on the "
+             "floor, a sitter facing +x): an asset library, auto-oriented."),
     render: RenderMode = typer.Option("failures", "--render",
                                       help="Which objects to render into OUT/renders/ for the report: failures "
                                            "(every misclassified object; the default), all, or none."),
@@ -284,7 +281,8 @@ def evaluate(
         with contextlib.redirect_stdout(sys.stderr) if ex is not None else contextlib.nullcontext():
             metrics = run_evaluation(dataset, out, s, workers=workers or 1, timeout_s=timeout, executor=ex,
                                      progress=True, limit=limit, render=render.value,
-                                     notify=lambda message: typer.echo(message, err=True))
+                                     notify=lambda message: typer.echo(message, err=True),
+                                     export_upright=export_upright)
     except (InputError, SettingsError) as exc:
         raise _fail(str(exc))
     sys.stdout.write(summary_text(metrics) + "\n")

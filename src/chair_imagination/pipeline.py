@@ -23,7 +23,10 @@ from .sitting import TrialRunner, imagine_functional_poses
 from .stability import R_from_euler, imagine_stable_poses
 from .verdict import StablePoseReport, Verdict, pose_in_mesh_frame
 
-__all__ = ["imagine", "versions", "Imagination"]
+__all__ = ["imagine", "versions", "Imagination", "export_upright", "UPRIGHT_SUFFIXES"]
+
+#: Formats :func:`export_upright` writes (trimesh's exporters).
+UPRIGHT_SUFFIXES = (".glb", ".obj", ".ply", ".stl")
 
 
 def versions(engine: str = "pybullet") -> dict:
@@ -235,3 +238,22 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, timings) ->
 def default_example() -> Path:
     """The example mesh bundled with the package."""
     return Path(__file__).parent / "data" / "example_chair.obj"
+
+
+def export_upright(im: Imagination, path: str | os.PathLike) -> Path | None:
+    """Write ``im``'s mesh turned into its functional pose (see :meth:`Pose.apply
+    <chair_imagination.verdict.Pose.apply>`) to ``path`` (.glb, .obj, .ply or .stl), atomically.
+
+    Returns the path, or None for an object with no functional pose (not a chair).  Raises
+    OSError when the file cannot be written.
+    """
+    from ._proc import atomic_write_bytes
+
+    path = Path(path)
+    if path.suffix.lower() not in UPRIGHT_SUFFIXES:
+        raise ValueError(f"{path}: an upright mesh is written as {', '.join(UPRIGHT_SUFFIXES)}")
+    pose = im.verdict.functional_pose
+    if pose is None:
+        return None
+    upright = pose.apply(im.mesh)
+    return atomic_write_bytes(path, upright.export(file_type=path.suffix.lower().lstrip(".")))

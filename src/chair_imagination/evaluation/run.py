@@ -47,33 +47,38 @@ RENDER_MODES = ("none", "failures", "all")
 
 
 def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = None,
-                 render_dir: str | None = None, render: str = "all") -> dict:
+                 render_dir: str | None = None, render: str = "all", upright_dir: str | None = None) -> dict:
     """Classify one labelled object and return its result line (never raises for bad input).
 
     With ``trials_dir``, the per-trial scores go to ``trials_dir/<id>.npz``; with ``render_dir``,
     the renders of :func:`chair_imagination.render.render_imagination` go to
     ``render_dir/<id>/`` and the line lists them under ``renders``: for every object
-    (``render="all"``) or only where the verdict is not the label (``"failures"``).
+    (``render="all"``) or only where the verdict is not the label (``"failures"``); with
+    ``upright_dir``, an object called chair is written in its functional pose to
+    ``upright_dir/<id>.glb`` (the line's ``upright``).
     """
     from ..pipeline import imagine
 
     base = _base_row(row)
     t0 = time.perf_counter()
     try:
-        im = imagine(row.path, settings, name=row.path, keep=trials_dir is not None or render_dir is not None)
+        keep = trials_dir is not None or render_dir is not None or upright_dir is not None
+        im = imagine(row.path, settings, name=row.path, keep=keep)
     except InputError as exc:
         return {**base, "error": str(exc), "error_kind": "input", "timings_s": {"total": time.perf_counter() - t0}}
     except Exception as exc:  # noqa: BLE001 - one object's failure is recorded, the run goes on
         tb = traceback.format_exc(limit=3).strip().splitlines()[-1]
         return {**base, "error": f"{row.path}: internal error: {type(exc).__name__}: {exc}", "error_kind": "internal",
                 "error_detail": tb, "timings_s": {"total": time.perf_counter() - t0}}
-    renders = None
-    if trials_dir is not None or render_dir is not None:
+    renders = upright = None
+    if keep:
         if trials_dir is not None:
             save_trials(im, Path(trials_dir) / (safe_id(row.file) + ".npz"))
         wrong = im.verdict.is_chair != (row.label == "chair")
         if render_dir is not None and (render == "all" or (render == "failures" and wrong)):
             renders = _render(im, Path(render_dir) / safe_id(row.file))
+        if upright_dir is not None:
+            upright = _upright(im, Path(upright_dir) / (safe_id(row.file) + ".glb"))
         verdict = im.verdict
     else:
         verdict = im
@@ -82,7 +87,20 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
     out["peak_rss_mib"] = _peak_rss_mib()
     if renders is not None:
         out["renders"] = renders
+    if upright is not None:
+        out["upright"] = upright
     return out
+
+
+def _upright(im, path: Path) -> str | dict | None:
+    """``upright/<id>.glb`` (relative to the run folder), None for a non-chair, or the error."""
+    from ..pipeline import export_upright
+
+    try:
+        written = export_upright(im, path)
+    except OSError as exc:  # a full disk never costs the verdict
+        return {"error": f"{path}: {exc.strerror or exc}"}
+    return None if written is None else f"{path.parent.name}/{path.name}"
 
 
 def _render(im, folder: Path) -> list[str] | dict:
@@ -110,13 +128,15 @@ def _peak_rss_mib() -> float | None:
 def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: Settings | None = None, *,
              workers: int = 1, timeout_s: float = 1800.0, executor: Any = None, save_trial_scores: bool = True,
              render: bool | str = False, progress: bool = False, limit: int | None = None,
-             notify: Callable[[str], None] | None = None, run_info: dict | None = None) -> dict:
+             notify: Callable[[str], None] | None = None, run_info: dict | None = None,
+             export_upright: bool = False) -> dict:
     """Evaluate every object of ``dataset`` into ``out_dir`` (resumable); return the metrics.
 
     ``notify`` receives the messages a user should read before and after the run (files of
     labels.csv that do not exist, how many objects a resumed folder already holds).  Only one
     run at a time may write into ``out_dir``: a second one raises :class:`InputError`.
-    ``render``: one of :data:`RENDER_MODES` (True is "all", False "none").
+    ``render``: one of :data:`RENDER_MODES` (True is "all", False "none").  ``export_upright``:
+    every object called chair is also written in its functional pose, ``OUT/upright/<id>.glb``.
     ``metrics.json`` gets a ``run`` entry (dataset, times, preset, seed, workers, versions),
     updated by ``run_info`` (e.g. a benchmark's environment check).
     """
@@ -154,12 +174,13 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
             say(f"{n_done}/{len(rows)} already done in {out}: running the other {len(todo)}")
         trials_dir = str(out / "trials") if save_trial_scores else None
         render_dir = str(out / "renders") if mode != "none" else None
+        upright_dir = str(out / "upright") if export_upright else None
         # Parallelism is across objects here; each object runs its trials in its own process.
         s_obj = s.replace(workers=1)
         ex = executor or LocalExecutor(workers=workers, timeout_s=timeout_s)
 
         def run(row: DatasetRow) -> dict:
-            return evaluate_one(row, s_obj, trials_dir, render_dir, mode)
+            return evaluate_one(row, s_obj, trials_dir, render_dir, mode, upright_dir)
 
         def failed(row: DatasetRow, why: str) -> dict:
             return {**_base_row(row), "error": f"{row.path}: {why}", "error_kind": "crash"}
