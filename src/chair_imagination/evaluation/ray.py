@@ -226,161 +226,199 @@ class RayExecutor:
             return
         t_start = time.monotonic()
         ray, started_ray, n_workers = self._connect(len(tasks))
-        from ray import exceptions as rex
-
-        stats = {"workers": n_workers, "done": 0, "errors": 0, "timeouts": 0, "worker_deaths": 0,
-                 "retried": 0, "actors_started": 0, "recycled": 0,
-                 "connect_s": round(time.monotonic() - t_start, 3), "first_worker_s": None}
-        self.stats = stats
-        Actor = ray.remote(_Worker).options(num_cpus=self.cpus_per_worker, max_restarts=0, max_task_retries=0,
-                                            max_concurrency=1)
-        fn_ref = ray.put(fn)
-        env = self._env()
-        pending: deque[int] = deque(range(len(tasks)))
-        attempts = [0] * len(tasks)
-        reported = [False] * len(tasks)
-        slots: list[_Slot] = []
-        by_ref: dict = {}  # ObjectRef -> slot (the ready or task ref it is waiting on)
-        startup_failures = 0
-        last_error = ""
-        last_alive = time.monotonic()
-
-        def start_slot() -> _Slot:
-            actor = Actor.remote(fn_ref, env, self.reuse_physics)
-            slot = _Slot(actor=actor)
-            slot.ready_ref = actor.ready.remote()
-            by_ref[slot.ready_ref] = slot
-            stats["actors_started"] += 1
-            return slot
-
-        def retire(slots_: list[_Slot]) -> None:
-            """Kill these actors; idle ones first get a few seconds to clean up after themselves."""
-            closing = []
-            for slot in slots_:
-                for ref in (slot.ready_ref, slot.task_ref):
-                    if ref is not None:
-                        by_ref.pop(ref, None)
-                slot.ready_ref = slot.task_ref = None
-                if slot.state == "idle":
-                    try:
-                        closing.append(slot.actor.close.remote())
-                    except Exception:  # noqa: BLE001
-                        pass
-            if closing:
-                try:
-                    ray.wait(closing, num_returns=len(closing), timeout=10)
-                except Exception:  # noqa: BLE001
-                    pass
-            for slot in slots_:
-                slot.state = "dead"
-                try:
-                    ray.kill(slot.actor, no_restart=True)
-                except Exception:  # noqa: BLE001 - already dead
-                    pass
-
-        def replace(slot: _Slot) -> None:
-            k = slots.index(slot)
-            retire([slot])
-            slots[k] = start_slot()
-
-        def report(i: int, result) -> tuple | None:
-            if reported[i]:  # never twice: the caller appends every pair it gets
-                return None
-            reported[i] = True
-            return tasks[i], result
-
+        run = _Run(self, ray, fn, tasks, on_error, n_workers, t_start)
+        self.stats = run.stats
         try:
             for _ in range(n_workers):
-                slots.append(start_slot())
-            while pending or any(s.state == "busy" for s in slots):
-                # 1. hand out work
-                for slot in slots:
-                    if slot.state == "idle" and pending:
-                        i = pending.popleft()
-                        attempts[i] += 1
-                        slot.task_index, slot.started, slot.state = i, time.monotonic(), "busy"
-                        slot.task_ref = slot.actor.run.remote(tasks[i])
-                        by_ref[slot.task_ref] = slot
-                # 2. wait for the first result (or readiness), at most until the next deadline
-                now = time.monotonic()
-                deadlines = [s.started + self.timeout_s - now for s in slots if s.state == "busy"]
-                wait_s = max(0.01, min([self.poll_s] + deadlines))
-                ready, _ = ray.wait(list(by_ref), num_returns=1, timeout=wait_s) if by_ref else ([], [])
-                if ready:  # collect whatever else is done too, without waiting
-                    more, _ = ray.wait([r for r in by_ref if r not in ready], num_returns=len(by_ref) - len(ready),
-                                       timeout=0) if len(by_ref) > len(ready) else ([], [])
-                    ready = list(ready) + list(more)
-                out = []
-                for ref in ready:
-                    slot = by_ref.pop(ref, None)
-                    if slot is None:
-                        continue
-                    if slot.ready_ref is not None and ref == slot.ready_ref:  # an actor came up, or failed to
-                        slot.ready_ref = None
-                        try:
-                            ray.get(ref)
-                            slot.state = "idle"
-                            startup_failures = 0
-                            if stats["first_worker_s"] is None:
-                                stats["first_worker_s"] = round(time.monotonic() - t_start, 3)
-                        except Exception as exc:  # noqa: BLE001
-                            startup_failures += 1
-                            last_error = _short(exc)
-                            if startup_failures > 3 * n_workers:
-                                raise RuntimeError(f"Ray workers keep failing to start: {last_error}") from exc
-                            replace(slot)
-                        continue
-                    i = slot.task_index
-                    slot.task_ref = None
-                    try:
-                        result = ray.get(ref)
-                    except rex.RayTaskError as exc:  # fn raised: the worker is fine
-                        stats["errors"] += 1
-                        slot.state, slot.done = "idle", slot.done + 1
-                        cause = exc.cause if getattr(exc, "cause", None) is not None else exc
-                        out.append(report(i, on_error(tasks[i], f"{type(cause).__name__}: {cause}")))
-                    except Exception as exc:  # noqa: BLE001 - the worker died / the task was lost
-                        stats["worker_deaths"] += 1
-                        replace(slot)
-                        if attempts[i] <= self.retries:
-                            stats["retried"] += 1
-                            pending.appendleft(i)
-                        else:
-                            stats["errors"] += 1
-                            out.append(report(i, on_error(tasks[i], f"worker died ({_short(exc)})")))
-                    else:
-                        stats["done"] += 1
-                        slot.state, slot.done = "idle", slot.done + 1
-                        out.append(report(i, result))
-                    if slot in slots and slot.state == "idle" and self.max_tasks_per_worker \
-                            and slot.done >= self.max_tasks_per_worker and pending:
-                        stats["recycled"] += 1
-                        replace(slot)
-                # 3. time limits
-                now = time.monotonic()
-                for slot in list(slots):
-                    if slot.state == "busy" and now - slot.started > self.timeout_s:
-                        i = slot.task_index
-                        stats["timeouts"] += 1
-                        stats["errors"] += 1
-                        replace(slot)  # kills the process, whatever it is stuck in
-                        out.append(report(i, on_error(tasks[i], f"timed out after {self.timeout_s:.0f} s")))
-                # 4. a cluster that never gives us a worker
-                if any(s.state != "starting" for s in slots):
-                    last_alive = now
-                elif now - last_alive > self.startup_timeout_s:
-                    raise RuntimeError(f"no Ray worker could be started within {self.startup_timeout_s:.0f} s "
-                                       f"(free CPUs on the cluster? {last_error})")
+                run.slots.append(run.start_slot())
+            while run.pending or any(s.state == "busy" for s in run.slots):
+                run.hand_out()
+                out = [run.collect(ref) for ref in run.wait()]
+                out += run.enforce_time_limits()
+                run.check_startup()
                 for pair in out:
                     if pair is not None:
                         yield pair
         finally:
-            retire(slots)
+            run.retire(run.slots)
             if started_ray:
                 try:
                     ray.shutdown()
                 except Exception:  # noqa: BLE001
                     pass
+
+
+class _Run:
+    """The driver's state during one :meth:`RayExecutor.map`: the actors' slots, the tasks
+    pending, what each object reference stands for, and the counters of ``stats``."""
+
+    def __init__(self, ex: RayExecutor, ray, fn: Callable, tasks: list, on_error: Callable, n_workers: int,
+                 t_start: float):
+        from ray import exceptions as rex
+
+        self.ex, self.ray, self.rex = ex, ray, rex
+        self.tasks, self.on_error, self.n_workers, self.t_start = tasks, on_error, n_workers, t_start
+        self.stats = {"workers": n_workers, "done": 0, "errors": 0, "timeouts": 0, "worker_deaths": 0,
+                      "retried": 0, "actors_started": 0, "recycled": 0,
+                      "connect_s": round(time.monotonic() - t_start, 3), "first_worker_s": None}
+        self.actor_cls = ray.remote(_Worker).options(num_cpus=ex.cpus_per_worker, max_restarts=0,
+                                                     max_task_retries=0, max_concurrency=1)
+        self.fn_ref = ray.put(fn)
+        self.env = ex._env()
+        self.pending: deque[int] = deque(range(len(tasks)))
+        self.attempts = [0] * len(tasks)
+        self.reported = [False] * len(tasks)
+        self.slots: list[_Slot] = []
+        self.by_ref: dict = {}  # ObjectRef -> slot (the ready or task ref it is waiting on)
+        self.startup_failures = 0
+        self.last_error = ""
+        self.last_alive = time.monotonic()
+
+    # -- actors
+    def start_slot(self) -> _Slot:
+        actor = self.actor_cls.remote(self.fn_ref, self.env, self.ex.reuse_physics)
+        slot = _Slot(actor=actor)
+        slot.ready_ref = actor.ready.remote()
+        self.by_ref[slot.ready_ref] = slot
+        self.stats["actors_started"] += 1
+        return slot
+
+    def retire(self, slots: list[_Slot]) -> None:
+        """Kill these actors; idle ones first get a few seconds to clean up after themselves."""
+        closing = []
+        for slot in slots:
+            for ref in (slot.ready_ref, slot.task_ref):
+                if ref is not None:
+                    self.by_ref.pop(ref, None)
+            slot.ready_ref = slot.task_ref = None
+            if slot.state == "idle":
+                try:
+                    closing.append(slot.actor.close.remote())
+                except Exception:  # noqa: BLE001
+                    pass
+        if closing:
+            try:
+                self.ray.wait(closing, num_returns=len(closing), timeout=10)
+            except Exception:  # noqa: BLE001
+                pass
+        for slot in slots:
+            slot.state = "dead"
+            try:
+                self.ray.kill(slot.actor, no_restart=True)
+            except Exception:  # noqa: BLE001 - already dead
+                pass
+
+    def replace(self, slot: _Slot) -> None:
+        k = self.slots.index(slot)
+        self.retire([slot])
+        self.slots[k] = self.start_slot()
+
+    def report(self, i: int, result) -> tuple | None:
+        if self.reported[i]:  # never twice: the caller appends every pair it gets
+            return None
+        self.reported[i] = True
+        return self.tasks[i], result
+
+    # -- one turn of the loop
+    def hand_out(self) -> None:
+        """Give every idle actor the next pending task."""
+        for slot in self.slots:
+            if slot.state == "idle" and self.pending:
+                i = self.pending.popleft()
+                self.attempts[i] += 1
+                slot.task_index, slot.started, slot.state = i, time.monotonic(), "busy"
+                slot.task_ref = slot.actor.run.remote(self.tasks[i])
+                self.by_ref[slot.task_ref] = slot
+
+    def wait(self) -> list:
+        """The references that are done: wait for the first (at most until the next deadline),
+        then take whatever else is done too, without waiting."""
+        now = time.monotonic()
+        deadlines = [s.started + self.ex.timeout_s - now for s in self.slots if s.state == "busy"]
+        wait_s = max(0.01, min([self.ex.poll_s] + deadlines))
+        if not self.by_ref:
+            return []
+        ready, _ = self.ray.wait(list(self.by_ref), num_returns=1, timeout=wait_s)
+        if ready and len(self.by_ref) > len(ready):
+            more, _ = self.ray.wait([r for r in self.by_ref if r not in ready],
+                                    num_returns=len(self.by_ref) - len(ready), timeout=0)
+            ready = list(ready) + list(more)
+        return list(ready)
+
+    def collect(self, ref) -> tuple | None:
+        """What a finished reference means: an actor came up (or failed to), or a task ended."""
+        slot = self.by_ref.pop(ref, None)
+        if slot is None:
+            return None
+        if slot.ready_ref is not None and ref == slot.ready_ref:
+            self._actor_started(slot, ref)
+            return None
+        i = slot.task_index
+        slot.task_ref = None
+        pair = None
+        try:
+            result = self.ray.get(ref)
+        except self.rex.RayTaskError as exc:  # fn raised: the worker is fine
+            self.stats["errors"] += 1
+            slot.state, slot.done = "idle", slot.done + 1
+            cause = exc.cause if getattr(exc, "cause", None) is not None else exc
+            pair = self.report(i, self.on_error(self.tasks[i], f"{type(cause).__name__}: {cause}"))
+        except Exception as exc:  # noqa: BLE001 - the worker died / the task was lost
+            self.stats["worker_deaths"] += 1
+            self.replace(slot)
+            if self.attempts[i] <= self.ex.retries:
+                self.stats["retried"] += 1
+                self.pending.appendleft(i)
+            else:
+                self.stats["errors"] += 1
+                pair = self.report(i, self.on_error(self.tasks[i], f"worker died ({_short(exc)})"))
+        else:
+            self.stats["done"] += 1
+            slot.state, slot.done = "idle", slot.done + 1
+            pair = self.report(i, result)
+        if slot in self.slots and slot.state == "idle" and self.ex.max_tasks_per_worker \
+                and slot.done >= self.ex.max_tasks_per_worker and self.pending:
+            self.stats["recycled"] += 1
+            self.replace(slot)
+        return pair
+
+    def _actor_started(self, slot: _Slot, ref) -> None:
+        slot.ready_ref = None
+        try:
+            self.ray.get(ref)
+            slot.state = "idle"
+            self.startup_failures = 0
+            if self.stats["first_worker_s"] is None:
+                self.stats["first_worker_s"] = round(time.monotonic() - self.t_start, 3)
+        except Exception as exc:  # noqa: BLE001
+            self.startup_failures += 1
+            self.last_error = _short(exc)
+            if self.startup_failures > 3 * self.n_workers:
+                raise RuntimeError(f"Ray workers keep failing to start: {self.last_error}") from exc
+            self.replace(slot)
+
+    def enforce_time_limits(self) -> list:
+        """Give up the tasks past their time limit (killing their actor, whatever it is stuck in)."""
+        out = []
+        now = time.monotonic()
+        for slot in list(self.slots):
+            if slot.state == "busy" and now - slot.started > self.ex.timeout_s:
+                i = slot.task_index
+                self.stats["timeouts"] += 1
+                self.stats["errors"] += 1
+                self.replace(slot)
+                why = f"timed out after {self.ex.timeout_s:.0f} s"
+                out.append(self.report(i, self.on_error(self.tasks[i], why)))
+        return out
+
+    def check_startup(self) -> None:
+        """A cluster that never gives us a worker ends the run with a clear error."""
+        now = time.monotonic()
+        if any(s.state != "starting" for s in self.slots):
+            self.last_alive = now
+        elif now - self.last_alive > self.ex.startup_timeout_s:
+            raise RuntimeError(f"no Ray worker could be started within {self.ex.startup_timeout_s:.0f} s "
+                               f"(free CPUs on the cluster? {self.last_error})")
 
 
 def _short(exc: BaseException, limit: int = 240) -> str:

@@ -292,7 +292,8 @@ def _metrics_table(metrics: dict) -> str:
     own = "–"
     if oc.get("n"):
         lo_hi = oc.get("interval")
-        own = (f"{oc['right']} of {oc['n']}" + (f" <span class='ci'>[{lo_hi[0]:.2f}, {lo_hi[1]:.2f}]</span>" if lo_hi else "")
+        interval = f" <span class='ci'>[{lo_hi[0]:.2f}, {lo_hi[1]:.2f}]</span>" if lo_hi else ""
+        own = (f"{oc['right']} of {oc['n']}" + interval
                + f"; error median {oc['median_error_deg']:.1f}°, max {oc['max_error_deg']:.1f}°")
     items = [
         ("objects", f("n_objects", "{}")),
@@ -320,9 +321,11 @@ def _run_section(metrics: dict, out_dir: Path) -> str:
     versions = run.get("versions") or {}
     items = [
         ("dataset", run.get("dataset")), ("command", run.get("command")),
-        ("started / finished (UTC)", " / ".join(x for x in (run.get("started_utc"), run.get("finished_utc")) if x) or None),
-        ("wall time", f"{run['wall_s']:.0f} s ({run.get('objects_run', 0)} objects run, "
-                      f"{run.get('objects_resumed', 0)} from an earlier run)" if run.get("wall_s") is not None else None),
+        ("started / finished (UTC)",
+         " / ".join(x for x in (run.get("started_utc"), run.get("finished_utc")) if x) or None),
+        ("wall time", (f"{run['wall_s']:.0f} s ({run.get('objects_run', 0)} objects run, "
+                       f"{run.get('objects_resumed', 0)} from an earlier run)")
+         if run.get("wall_s") is not None else None),
         ("preset, engine, seed", ", ".join(str(run[k]) for k in ("preset", "engine", "seed") if k in run) or None),
         ("workers, executor, time limit", f"{run.get('workers')}, {run.get('executor')}, {run.get('timeout_s'):g} s"
          if "workers" in run else None),
