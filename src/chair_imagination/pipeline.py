@@ -5,8 +5,8 @@ from __future__ import annotations
 import os
 import platform
 import time
-from pathlib import Path
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable, Literal, Union, overload
 
 import numpy as np
@@ -130,12 +130,12 @@ def imagine(mesh_or_path: MeshInput, settings: Settings | None = None,
     t_start = time.perf_counter()
     if isinstance(mesh_or_path, (trimesh.Trimesh, trimesh.Scene)):
         label = name or "<mesh>"
-        if isinstance(mesh_or_path, trimesh.Scene) and not mesh_or_path.geometry:
+        if isinstance(mesh_or_path, trimesh.Trimesh):
+            mesh = mesh_or_path.copy()
+        elif not mesh_or_path.geometry:
             raise InputError(f"{label}: the scene holds no geometry")
-        # A scene is flattened as a scene file is: every node's transform applied, only
-        # triangle geometry kept.
-        mesh = (as_single_mesh(mesh_or_path, label, "scene") if isinstance(mesh_or_path, trimesh.Scene)
-                else mesh_or_path.copy())
+        else:  # flattened as a scene file is: every node's transform applied, only triangles kept
+            mesh = as_single_mesh(mesh_or_path, label, "scene")
         if units != "m" or scale != 1.0:
             from .io import UNITS_M
 

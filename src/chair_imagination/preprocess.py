@@ -388,7 +388,8 @@ def simplify(mesh: trimesh.Trimesh, target_faces: int, min_part_faces: int = 200
     if small.any():
         kept = f[small]
         # Many small parts together may still be far above the target: their share of it.
-        share = len(kept) if len(kept) <= target_faces else max(min_part_faces, int(target_faces * len(kept) / len(f)))
+        share = (len(kept) if len(kept) <= target_faces
+                 else max(min_part_faces, int(target_faces * len(kept) / len(f))))
         pieces.append(decimate(kept, share))
     offsets = np.cumsum([0] + [len(pv) for pv, _ in pieces])
     merged = trimesh.Trimesh(np.vstack([pv for pv, _ in pieces]),

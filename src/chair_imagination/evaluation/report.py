@@ -478,7 +478,7 @@ def _asset(name: str) -> str:
 
 
 
-def write_report(rows: list[dict], metrics: dict, out_dir: Path) -> Path:
+def write_report(rows: list[dict], metrics: dict, out_dir: Path, settings: "Settings | None" = None) -> Path:
     """Write ``out_dir/report.html`` (and the plots it shows) and return its path.
 
     The page holds the metrics, the PR curve and per-category plots, the confusion table and
@@ -496,10 +496,13 @@ def write_report(rows: list[dict], metrics: dict, out_dir: Path) -> Path:
         ``compute_metrics(rows)`` (plus ``settings_preset`` and ``engine``).
     out_dir : path-like
         The run folder.
+    settings : Settings, optional
+        The run's settings, whose decision rule the page writes out.  Default: read back from
+        ``run.json`` or a result line (a report rebuilt from a run folder).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    settings = _run_settings(rows, out_dir)
+    settings = settings or _run_settings(rows, out_dir)
     plots = write_plots(metrics, out_dir, rows, settings)
     esc = html.escape
     body_rows, details = _object_rows(rows, out_dir)

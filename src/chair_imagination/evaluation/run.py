@@ -208,7 +208,7 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
         try:
             from .report import write_report
 
-            write_report(results, metrics, out)
+            write_report(results, metrics, out, s)
         except Exception as exc:  # noqa: BLE001 - plots must never lose the results
             (out / "report_error.txt").write_text(f"{type(exc).__name__}: {exc}\n")
     return metrics

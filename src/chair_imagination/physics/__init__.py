@@ -250,8 +250,6 @@ def make_world(engine: str = "pybullet", *, contact_margin_m: float = 0.0) -> Wo
     touching); pybullet's contact manifold already keeps points a little apart, so it is not
     used there.
     """
-    if engine not in ENGINES:
-        raise ValueError(f"unknown physics engine {engine!r} (choose from {', '.join(ENGINES)})")
     pool = WorldPool._active
     if pool is not None:
         return pool.lease(engine, float(contact_margin_m))

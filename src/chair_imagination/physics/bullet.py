@@ -177,12 +177,7 @@ class BulletWorld(World):
         return len(pybullet.getContactPoints(bodyA=self._ground, bodyB=body, physicsClientId=self._cid)) > 0
 
     def _release(self) -> None:
-        if self._cid >= 0:
-            try:
-                pybullet.disconnect(physicsClientId=self._cid)
-            except pybullet.error:
-                pass
-            self._cid = -1
+        self._cid = _disconnect(self._cid)
         for path in self._urdf_files.values():
             try:
                 os.remove(path)
@@ -296,12 +291,17 @@ class BulletRenderer:
         return rgb, fg, M
 
     def close(self) -> None:
-        if self._cid >= 0:
-            try:
-                pybullet.disconnect(physicsClientId=self._cid)
-            except pybullet.error:  # already gone
-                pass
-            self._cid = -1
+        self._cid = _disconnect(self._cid)
+
+
+def _disconnect(cid: int) -> int:
+    """Disconnect pybullet client ``cid`` if it is still connected; returns -1 (no client)."""
+    if cid >= 0:
+        try:
+            pybullet.disconnect(physicsClientId=cid)
+        except pybullet.error:  # already gone
+            pass
+    return -1
 
 
 def vhacd(src_obj: str, dst_obj: str, log: str, *, resolution: int, max_vertices_per_hull: int) -> None:
