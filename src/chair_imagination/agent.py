@@ -155,6 +155,28 @@ LOCKED_JOINTS: tuple[int, ...] = (2, 3, 7, 8, 10, 11)
 #: Joint held by a weak position spring at 0 in the reference (chest flexion about x).
 SPRUNG_JOINT: int = 1
 
+#: Perching configuration: chest leaning 10° forward, thighs horizontal, knees 90° (how one
+#: holds oneself on a stool; the backless-seat test drops it with ``motors="perch"``).
+C_PERCH: np.ndarray = _config(chest_rotz=-math.pi / 18, right_hip_rotz=math.pi / 2, left_hip_rotz=math.pi / 2,
+                              right_knee=-math.pi / 2, left_knee=-math.pi / 2)
+
+#: The agent's joint modes (``add_agent(motors=...)``): "reference" locks ``LOCKED_JOINTS`` and
+#: springs ``SPRUNG_JOINT``; "passive" frees every joint; "perch" locks every joint but the
+#: knees (a body that holds its trunk and thighs, as a person perching on a stool does, while
+#: its lower legs hang and find the floor).
+MOTOR_MODES = ("reference", "passive", "perch")
+
+
+def locked_joints(motors: str) -> tuple[int, ...]:
+    """Joints an engine holds at their initial angle under ``motors`` (see ``MOTOR_MODES``)."""
+    if motors == "reference":
+        return LOCKED_JOINTS
+    if motors == "passive":
+        return ()
+    if motors == "perch":
+        return tuple(j for j, spec in enumerate(JOINTS) if spec.kind == "revolute" and j not in (RIGHT_CALF, LEFT_CALF))
+    raise ValueError(f"unknown motors {motors!r} (choose {', '.join(MOTOR_MODES)})")
+
 
 def agent_scale(extents_m, s: AgentSettings | None = None) -> float:
     """Body scale for an object with OBB extents ``extents_m`` (sorted or not).
@@ -217,6 +239,17 @@ class AgentModel:
     def thigh_radius_m(self) -> float:
         """Radius of the thigh capsules (m)."""
         return self.scale * next(spec.radius for spec in LINKS if spec.name == "right_hip")
+
+    @property
+    def thigh_length_m(self) -> float:
+        """Hip joint to knee joint (m)."""
+        return self.scale * abs(next(j for j in JOINTS if j.name == "right_knee").origin[1])
+
+    @property
+    def shoulder_width_m(self) -> float:
+        """Across the upper arms at the shoulders (m): the room one sitter takes on a bench."""
+        arm = next(spec for spec in LINKS if spec.name == "left_shoulder")
+        return self.scale * 2.0 * (abs(_SH_L[2]) + arm.radius)
 
     @property
     def pelvis_floor_height_m(self) -> float:

@@ -137,6 +137,10 @@ def classify(
         None, "--export-upright",
         help="For a chair: write the mesh (metres) turned into its functional pose to this file (.glb, .obj, "
              ".ply or .stl): z up, lowest point on z = 0, the OBB centre on the z axis, a sitter facing +x."),
+    export_scene: Optional[Path] = typer.Option(
+        None, "--export-scene",
+        help="Write the imagined sitting as a glTF scene (.glb): the object as it rested, the body in its best "
+             "sitting (a non-chair: its best attempt) and a marker with a facing arrow per seat."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks of internal errors."),
 ):
     """Decide whether MESH is a chair, and how to stand it so a person can sit."""
@@ -148,7 +152,9 @@ def classify(
     path = mesh if mesh is not None else default_example()
     if export_upright is not None and export_upright.suffix.lower() not in UPRIGHT_SUFFIXES:
         raise _fail(f"{export_upright}: --export-upright writes {', '.join(UPRIGHT_SUFFIXES)} files")
-    keep = render is not None or export_upright is not None
+    if export_scene is not None and export_scene.suffix.lower() != ".glb":
+        raise _fail(f"{export_scene}: --export-scene writes a .glb file")
+    keep = render is not None or export_upright is not None or export_scene is not None
     try:
         s = load_settings(settings_file, preset, engine, workers, seed)
         with _StageProgress(enabled=not json_out) as progress:
@@ -162,6 +168,8 @@ def classify(
     verdict = result.verdict if keep else result
     if export_upright is not None:
         _export_upright(result, export_upright, quiet=json_out)
+    if export_scene is not None:
+        _export_scene(result, export_scene, quiet=json_out, debug=debug)
     if render is not None:
         from .render import render_imagination
 
@@ -191,6 +199,25 @@ def _export_upright(im, out: Path, quiet: bool) -> None:
         typer.echo(f"{out}: not written: not a chair, so no functional pose", err=True)
     elif not quiet:
         typer.echo(f"upright mesh: {out}", err=True)
+
+
+def _export_scene(im, out: Path, quiet: bool, debug: bool) -> None:
+    """Write the imagined sitting as a glTF scene, or say why not."""
+    from .render.gltf import export_scene
+
+    try:
+        export_scene(im, out)
+    except OSError as exc:
+        raise _fail(f"{out}: could not write: {exc.strerror or exc}")
+    except ValueError as exc:  # no stable pose: nothing to show
+        typer.echo(f"{out}: not written: {exc}", err=True)
+        return
+    except Exception as exc:  # noqa: BLE001
+        if debug:
+            raise
+        raise _fail(f"{out}: could not build the scene: {type(exc).__name__}: {exc}", code=1)
+    if not quiet:
+        typer.echo(f"scene: {out}", err=True)
 
 
 class _StageProgress:

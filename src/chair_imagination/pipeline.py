@@ -19,6 +19,7 @@ from .io import InputError, as_single_mesh, load_mesh, validate_mesh
 from .physics import make_world
 from .preprocess import prepare
 from .settings import DEFAULT_PRESET, Settings
+from .seats import imagine_seat_kind, imagine_seats, seat_record
 from .sitting import TrialRunner, imagine_functional_poses
 from .stability import R_from_euler, imagine_stable_poses
 from .verdict import StablePoseReport, Verdict, pose_in_mesh_frame
@@ -68,6 +69,11 @@ class Imagination:
         The sitting trials and scores of every stable pose.
     settings : Settings
         The settings it was computed with.
+    seats : list of Seat
+        A chair's seats in the pose frame of its functional pose (``verdict.seats`` reports them).
+    probes : list
+        A chair's probe trials beside its best sitting, as (SittingTrial, TrialScore), or the
+        perch trials of the backless-seat test (SittingTrial).
     """
 
     verdict: Verdict
@@ -78,6 +84,8 @@ class Imagination:
     agent: Any
     outcomes: list
     settings: Settings
+    seats: list = ()
+    probes: list = ()
 
 
 MeshInput = Union[str, os.PathLike, trimesh.Trimesh, trimesh.Scene]
@@ -164,28 +172,53 @@ def imagine(mesh_or_path: MeshInput, settings: Settings | None = None,
         runner = TrialRunner(obj, poses, agent, s)
         try:
             outcomes = imagine_functional_poses(obj, poses, agent, s, runner, progress=progress)
+            t_func = time.perf_counter()
+            decision = _decision(outcomes, s)
+            found_seats, probes, perch = [], [], None
+            if decision.is_chair:
+                found_seats, probes = imagine_seats(obj, poses[decision.cand], outcomes[decision.cand], agent, s,
+                                                    runner)
+            elif s.seats.perch_yaws > 0:
+                found_seats, perch_pose, perch_yaw, probes = imagine_seat_kind(obj, poses, agent, s, runner)
+                perch = (perch_pose, perch_yaw) if found_seats else None
         finally:
             runner.close()
     finally:
         world.close()
-    t_func = time.perf_counter()
+    t_seats = time.perf_counter()
 
-    verdict = _verdict(label, obj, poses, drops, agent, outcomes, s,
+    verdict = _verdict(label, obj, poses, drops, agent, outcomes, s, decision, found_seats, perch, len(probes),
                        timings={"preprocess": t_pre - t_start, "stable": t_stable - t_pre,
-                                "functional": t_func - t_stable, "total": t_func - t_start})
+                                "functional": t_func - t_stable, "seats": t_seats - t_func,
+                                "total": t_seats - t_start})
     if keep:
         return Imagination(obj=obj, poses=poses, drops=drops, agent=agent, outcomes=outcomes,
-                           verdict=verdict, settings=s, mesh=mesh)
+                           verdict=verdict, settings=s, mesh=mesh, seats=found_seats, probes=probes)
     return verdict
 
 
-def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, timings) -> Verdict:
+@dataclass(frozen=True)
+class _Decision:
+    cand: int | None
+    cand_score: affordance.PoseScore | None
+    S: float
+    N: int
+    is_chair: bool
+
+
+def _decision(outcomes, s: Settings) -> _Decision:
+    """The candidate pose, S_cand, N_cand and the decision (paper §III-C)."""
     scores = [o.score for o in outcomes]
     cand = affordance.select_candidate(scores, s.decision.candidate_height_mean)
     cand_score = scores[cand] if cand is not None else None
     S = affordance.sitting_quality(cand_score, s.decision.quality)
     N = cand_score.N if cand_score is not None else 0
-    is_chair = affordance.decide(S, N, s.decision)
+    return _Decision(cand, cand_score, float(S), int(N), bool(affordance.decide(S, N, s.decision)))
+
+
+def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, decision: _Decision, found_seats: list,
+             perch: tuple | None, n_probes: int, timings) -> Verdict:
+    cand, S, N, is_chair = decision.cand, decision.S, decision.N, decision.is_chair
 
     reports = []
     for p, o in zip(poses, outcomes):
@@ -215,10 +248,19 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, timings) ->
             roll, pitch = poses[cand].roll_pitch
             R = R_from_euler(roll, pitch, t.yaw_rad)  # the orientation the agent sat best in
             functional = pose_in_mesh_frame(R, poses[cand].com_height_m, obj)
+    # The world frame the seats are given in: the functional pose, or a backless seat's perch.
+    seat_pose, seat_yaw = (functional, best_trial["yaw_rad"]) if functional else (None, 0.0)
+    if perch is not None:
+        k, seat_yaw = perch
+        roll, pitch = poses[k].roll_pitch
+        seat_pose = pose_in_mesh_frame(R_from_euler(roll, pitch, seat_yaw), poses[k].com_height_m, obj)
+    seat_records = [seat_record(seat, seat_yaw, seat_pose) for seat in found_seats] if seat_pose else []
+    seat_kind = "back" if is_chair else ("backless" if seat_records else "none")
 
     n_steps = [t.steps for o in outcomes for t in o.trials]
     trials = {"per_pose": s.sitting.yaw_count * s.sitting.position_count, "run": len(n_steps),
               "mean_steps": float(np.mean(n_steps)) if n_steps else 0.0,
+              "seat_trials": int(n_probes),
               "drops": len(drops), "stable_drops": int(sum(d.stable for d in drops)),
               "mean_drop_steps": float(np.mean([d.steps for d in drops])) if drops else 0.0}
     warnings = []
@@ -232,7 +274,8 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, timings) ->
         agent={"scale": round(agent.scale, 6), "standing_height_m": round(agent.standing_height_m, 4),
                "mass_kg": round(agent.total_mass_kg, 4)},
         trials=trials, timings_s={k: round(v, 4) for k, v in timings.items()},
-        settings=s.to_dict(), versions=versions(s.engine), seed=s.seed, warnings=warnings)
+        settings=s.to_dict(), versions=versions(s.engine), seed=s.seed, warnings=warnings,
+        sittable=seat_kind != "none", seat_kind=seat_kind, seat_pose=seat_pose, seats=seat_records)
 
 
 def default_example() -> Path:

@@ -35,6 +35,7 @@ __all__ = [
     "SittingSettings",
     "AffordanceSettings",
     "DecisionSettings",
+    "SeatSettings",
     "Settings",
     "SettingsError",
     "PRESETS",
@@ -110,6 +111,9 @@ _RANGES: dict[str, dict[str, object]] = {
         **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m"), _non_negative),
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
+    "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
+              **dict.fromkeys(("probe_spacing", "seat_spacing", "height_tolerance_m", "perch_max_tilt_rad"), _positive),
+              "perch_min": _at_least_one, "perch_overhang": _unit_interval},
 }
 
 #: (section, field, length) of the per-joint and per-link vectors.
@@ -659,7 +663,57 @@ class DecisionSettings:
     s_thr: float = 0.1
 
 
-_SECTIONS = ("preprocess", "stability", "agent", "sitting", "affordance", "decision")
+@dataclass(frozen=True)
+class SeatSettings:
+    """Where to sit: the seats of a chair's functional pose (not part of the paper; they never
+    change the decision, N or S).
+
+    Attributes
+    ----------
+    probes_per_side : int
+        Extra sitting trials on the functional pose, to each side of the best sitting, one
+        sitter's room apart, while the seat continues there (a sofa's other places: the
+        paper's drops all land near the OBB centre).  0 (paper): seats come from the 54 trials
+        only.
+    probe_spacing : float
+        Distance between probes, in shoulder widths of the body (1.1).
+    seat_spacing : float
+        Seats lie at least this many shoulder widths apart (one sitter's room, 1.0): a correct
+        sitting nearer than that to a better one sat on the same seat.
+    height_tolerance_m : float
+        A seat's surface: the top surface within this height of where the thighs rest (m),
+        for its depth and width and for where probes may land (0.05).
+    perch_yaws : int
+        The backless-seat test (``seat_kind``), for objects that are not chairs: the body,
+        held rigid in C_perch (chest upright, thighs level, knees bent), is dropped on the seat
+        surface of a stable pose from this many yaws, its knees past the edge ahead.  0 (paper):
+        not run, and an object that is not a chair has ``seat_kind`` "none".
+    perch_min : int
+        Perches needed in one stable pose for a backless seat (2).
+    perch_poses : int
+        Stable poses tried, likeliest first (most drops), among those with a seat surface in
+        the sitting-height window at least a thigh's radius deep (3).
+    perch_max_tilt_rad : float
+        A perch keeps the pelvis within this angle of upright (π/6).
+    perch_overhang : float
+        Share of the thigh past the seat's edge where the seat is deeper than a thigh (0.3).
+    """
+
+    def __post_init__(self) -> None:
+        _check_ranges("seats", self)
+
+    probes_per_side: int = 0
+    probe_spacing: float = 1.1
+    seat_spacing: float = 1.0
+    height_tolerance_m: float = 0.05
+    perch_yaws: int = 0
+    perch_min: int = 2
+    perch_poses: int = 3
+    perch_max_tilt_rad: float = math.pi / 6
+    perch_overhang: float = 0.3
+
+
+_SECTIONS = ("preprocess", "stability", "agent", "sitting", "affordance", "decision", "seats")
 
 #: Preset names, in the order of ``Settings.preset``'s documentation.
 PRESETS = ("fast", "faithful", "paper", "paper-fast", "reference", "ci")
@@ -691,6 +745,13 @@ SHORTCUTS: dict[str, dict] = {
     "sitting": {"early_stop": True, "skip_low_poses": True, "prune_poses": True, "solver_iterations": 20,
                 "skip_unsupported_poses": True, "skip_narrow_poses": True, "futility_stop": True},
 }
+
+
+#: Outputs beyond the paper's that cost extra trials but never change its answer: probes for a
+#: chair's other seats.  (The backless-seat test, ``seats.perch_yaws``, is off in every preset:
+#: measured on dev, a perching body stays on most flat tops at sitting height, cabinets and
+#: tables as well as stools; docs/design.md.)
+SEAT_SEARCH: dict[str, dict] = {"seats": {"probes_per_side": 3}}
 
 
 #: The sitting shortcuts that leave poses or trials unsimulated (``calibrate`` re-scores every
@@ -739,6 +800,7 @@ class Settings:
     sitting: SittingSettings = field(default_factory=SittingSettings)
     affordance: AffordanceSettings = field(default_factory=AffordanceSettings)
     decision: DecisionSettings = field(default_factory=DecisionSettings)
+    seats: SeatSettings = field(default_factory=SeatSettings)
 
     def __post_init__(self) -> None:
         if self.engine not in ("pybullet", "mujoco"):
@@ -787,9 +849,9 @@ class Settings:
                               rule="reference"),
             )
         if name == "faithful":
-            return base.replace(preset_name="faithful", **_merge(MODEL_IMPROVEMENTS))
+            return base.replace(preset_name="faithful", **_merge(MODEL_IMPROVEMENTS, SEAT_SEARCH))
         if name == "fast":
-            return base.replace(preset_name="fast", **_merge(MODEL_IMPROVEMENTS, SHORTCUTS))
+            return base.replace(preset_name="fast", **_merge(MODEL_IMPROVEMENTS, SHORTCUTS, SEAT_SEARCH))
         if name == "paper-fast":
             return base.replace(preset_name="paper-fast", **_merge(SHORTCUTS))
         if name == "ci":

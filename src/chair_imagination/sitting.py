@@ -26,7 +26,7 @@ from .settings import Settings, SittingSettings
 from .stability import R_from_euler, StablePose
 
 __all__ = ["SittingTrial", "TrialSpec", "PoseOutcome", "trial_placement", "run_trial", "TrialRunner",
-           "top_height_m", "imagine_functional_poses"]
+           "top_height_m", "imagine_functional_poses", "score_trials"]
 
 _CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH,
                      agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
@@ -37,13 +37,16 @@ class TrialSpec:
     """Which trial: stable pose index, yaw index (γ = k·2π/yaw_count), drop position index.
 
     ``origin_xy`` is the drop origin at yaw 0 relative to the OBB centre (metres; (0, 0) is the
-    paper's; see ``SittingSettings.drop_origin``).
+    paper's; see ``SittingSettings.drop_origin``).  ``posture``: "sit" (the paper's trial: C_pre
+    with the agent's motors) or "perch" (C_perch, trunk and thighs held: the backless-seat test of
+    :mod:`chair_imagination.seats`).
     """
 
     pose_index: int
     yaw_index: int
     position_index: int
     origin_xy: tuple = (0.0, 0.0)
+    posture: str = "sit"
 
 
 @dataclass(frozen=True)
@@ -74,6 +77,13 @@ class SittingTrial:
         object's supporting top surface they lie (distance to its edge, in the pose frame, after
         following the object's own motion); NaN where the thigh has no contact.  0 on a rim or
         rail, half the seat's width in the middle of a seat.
+    seat_point_m : (3,) float
+        Mean of both thighs' contact points on the object, in the pose frame (the stable pose at
+        yaw 0, OBB centre on the z axis, floor at z = 0; following the object's own motion);
+        NaN without thigh contacts.  Where the body sat.
+    facing_xy : (2,) float
+        Horizontal unit direction from the hips to the knees at the end, in the pose frame: the
+        way the body faces (NaN when the thighs are vertical).
     """
 
     spec: TrialSpec
@@ -86,6 +96,8 @@ class SittingTrial:
     steps: int
     end: str
     thigh_seat_depth_m: tuple = (float("nan"), float("nan"))
+    seat_point_m: tuple = (float("nan"),) * 3
+    facing_xy: tuple = (float("nan"),) * 2
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -150,8 +162,10 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     world.add_ground(lateral_friction=1.0)
     body = world.add_object(obj, com_position_m=com, R_world_obb=R, restitution=settings.stability.restitution,
                             lateral_friction=s.object_lateral_friction, fixed=not s.object_dynamic)
+    perch = spec.posture == "perch"
     who = world.add_agent(agent, base_position_m=base, base_quaternion_xyzw=_BASE_QUAT,
-                          joint_positions=agent_mod.C_PRE, motors=s_agent.motors)
+                          joint_positions=agent_mod.C_PERCH if perch else agent_mod.C_PRE,
+                          motors="perch" if perch else s_agent.motors)
     if recorder is not None:
         recorder(world, body, who, 0)
     end = "steps"
@@ -206,10 +220,27 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
         local = support.to_pose_frame(pts, obj, R_end, com_end, pose)
         d = support.lookup(surface, depth, local[:, :2])
         seat_depth.append(float(np.nanmean(np.where(np.isfinite(d), d, 0.0))))
+    seat_point, facing = _where_seated(world, who, contacts, obj, R_end, com_end, pose)
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
-                        thigh_seat_depth_m=tuple(seat_depth))
+                        thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing)
+
+
+def _where_seated(world, who, contacts, obj, R_end, com_end, pose) -> tuple[tuple, tuple]:
+    """(seat_point_m, facing_xy) of a trial's end state, in the pose frame (see SittingTrial)."""
+    pts = np.concatenate([contacts.points(k) for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH)])
+    point = (tuple(float(v) for v in support.to_pose_frame(pts, obj, R_end, com_end, pose).mean(axis=0))
+             if len(pts) else (float("nan"),) * 3)
+    pos, _ = world.link_frames(who)
+    # A link's frame sits at its joint: the thighs' at the hips, the calves' at the knees.
+    thigh_w = (pos[agent_mod.RIGHT_CALF] + pos[agent_mod.LEFT_CALF]
+               - pos[agent_mod.RIGHT_THIGH] - pos[agent_mod.LEFT_THIGH]) / 2.0
+    roll, pitch = pose.roll_pitch
+    d = R_from_euler(roll, pitch, 0.0) @ (np.asarray(R_end).T @ thigh_w)
+    n = float(np.hypot(d[0], d[1]))
+    facing = (float(d[0] / n), float(d[1] / n)) if n > 1e-6 else (float("nan"),) * 2
+    return point, facing
 
 
 _SURFACES: dict = {}
@@ -361,6 +392,14 @@ def _bound(top_m: float, n_trials: int) -> float:
     return n_trials * (top_m + _TOP_SLACK_M)
 
 
+def score_trials(trials, settings: Settings) -> list[affordance.TrialScore]:
+    """The scores of raw trial records (``affordance.score_trial`` against C_key)."""
+    a = settings.affordance
+    axes_ref = agent_mod.link_reference_axes(a.link_reference)
+    return [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts, t.thigh_contact_z_m, a,
+                                   agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m) for t in trials]
+
+
 def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: TrialRunner,
                              progress=None) -> list[PoseOutcome]:
     """Run and score the sitting trials of every stable pose (with the configured shortcuts).
@@ -372,8 +411,6 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
     """
     s = settings.sitting
     a = settings.affordance
-    q_key = agent_mod.C_KEY
-    axes_ref = agent_mod.link_reference_axes(a.link_reference)
     n_trials = s.yaw_count * s.position_count
     tops = [top_height_m(obj, p.R_world_obb, p.com_height_m) for p in poses]
     order = list(range(len(poses)))
@@ -420,9 +457,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             chunk = [TrialSpec(k, y, (y + j) % s.position_count, origins[y]) for y in range(s.yaw_count)]
             got = runner.run(chunk)
             trials += got
-            scores += [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts,
-                                              t.thigh_contact_z_m, a, q_key, axes_ref, t.thigh_seat_depth_m)
-                       for t in got]
+            scores += score_trials(got, settings)
             if (s.futility_stop and j + 1 < s.position_count
                     and not any(_near_sitting(sc, a) for sc in scores)):
                 status = "abandoned"

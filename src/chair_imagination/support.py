@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
-           "to_pose_frame", "seat_depth_map", "lookup"]
+           "to_pose_frame", "seat_depth_map", "bridged", "lookup"]
 
 
 @dataclass(frozen=True)
@@ -257,18 +257,25 @@ def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float, bridge_m: floa
     to ``bridge_m`` (between the slats of a bench, the hulls of a decomposed seat) are closed
     first: a thigh bridges them.
     """
-    from scipy.ndimage import binary_closing, distance_transform_edt
+    from scipy.ndimage import distance_transform_edt
 
-    ok = surface.supporting(lo_m, hi_m)
-    r = int(round(0.5 * bridge_m / surface.cell_m))
-    if r > 0:
-        yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-        disk = xx * xx + yy * yy <= r * r
-        ok = binary_closing(np.pad(ok, r + 1), structure=disk)[r + 1:-r - 1, r + 1:-r - 1]
+    ok = bridged(surface.supporting(lo_m, hi_m), surface.cell_m, bridge_m)
     # The raster includes the cells on a face's boundary, one more than its width: an edge cell
     # (distance 1) is at depth 0, a 4 cm rail on 1 cm cells (5 cells) at most 2 cm.
     edt = distance_transform_edt(np.pad(ok, 1))[1:-1, 1:-1]
     return np.where(ok, np.maximum(edt - 1.0, 0.0), 0.0) * surface.cell_m
+
+
+def bridged(mask: np.ndarray, cell_m: float, bridge_m: float) -> np.ndarray:
+    """``mask`` (nx, ny) bool with gaps up to ``bridge_m`` closed (a disk's morphological closing)."""
+    from scipy.ndimage import binary_closing
+
+    r = int(round(0.5 * bridge_m / cell_m))
+    if r <= 0:
+        return np.asarray(mask, bool)
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    disk = xx * xx + yy * yy <= r * r
+    return binary_closing(np.pad(mask, r + 1), structure=disk)[r + 1:-r - 1, r + 1:-r - 1]
 
 
 def lookup(surface: TopSurface, values: np.ndarray, xy: np.ndarray) -> np.ndarray:

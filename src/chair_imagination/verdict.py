@@ -82,6 +82,14 @@ class Verdict:
     ``sitting_quality`` is S_cand (0 when no pose had a correct sitting) and ``correct_sittings``
     N_cand.  ``functional_pose`` is set only when the object is judged a chair;
     ``candidate_pose_index`` names the best stable pose in every case (the best attempt).
+    ``seat_kind`` is "back" for a chair, "backless" for an object that is not a chair by the
+    paper's rule but holds a perching body (a stool, bench, ottoman; ``seats.perch_yaws``), else
+    "none"; ``sittable`` is ``seat_kind != "none"``.  ``seats`` (the functional pose's own
+    first): per seat ``point_m`` and ``facing`` (each as ``{"world": [x, y, z], "mesh": [x, y,
+    z]}``: the world frame of ``seat_pose``, and the input mesh's axes in metres),
+    ``seat_height_m``, ``seat_depth_m``, ``seat_width_m``, ``has_back`` and ``n_sittings`` (see
+    :mod:`chair_imagination.seats`).  ``seat_pose`` is the functional pose for a chair, the
+    perching pose (a sitter on seat 1 facing +x) for a backless seat.
     """
 
     file: str
@@ -100,6 +108,10 @@ class Verdict:
     versions: dict
     seed: int
     warnings: list = field(default_factory=list)
+    sittable: bool = False
+    seat_kind: str = "none"
+    seat_pose: Pose | None = None
+    seats: list = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return to_jsonable(asdict(self))
@@ -119,6 +131,14 @@ class Verdict:
                          f"{self.functional_pose.com_height_m:.3f} m; a sitter faces +x")
         elif self.candidate_pose_index is not None:
             lines.append(f"  best attempt: stable pose {self.candidate_pose_index}")
+        if self.seat_kind == "backless":
+            lines.append("  a backless seat: it holds a perching body (not a chair by the paper's rule)")
+        for k, seat in enumerate(self.seats):
+            x, y, z = seat["point_m"]["world"]
+            fx, fy, _ = seat["facing"]["world"]
+            lines.append(f"  seat {k + 1}: at ({x:+.2f}, {y:+.2f}, {z:.2f}) m facing ({fx:+.2f}, {fy:+.2f}), "
+                         f"{seat['seat_width_m']:.2f} m wide, {seat['seat_depth_m']:.2f} m deep, "
+                         f"{'with' if seat['has_back'] else 'no'} back, {seat['n_sittings']} sittings")
         t = self.timings_s
         lines.append(f"  time: {t.get('total', 0):.2f} s (preprocess {t.get('preprocess', 0):.2f}, "
                      f"stable {t.get('stable', 0):.2f}, functional {t.get('functional', 0):.2f})")

@@ -21,7 +21,11 @@ from collections import defaultdict
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["POSE_TOLERANCE", "pose_correct", "pose_error_deg", "wilson_interval", "compute_metrics"]
+__all__ = ["POSE_TOLERANCE", "SEAT_KINDS", "pose_correct", "pose_error_deg", "wilson_interval", "compute_metrics",
+           "seat_kind_metrics"]
+
+#: The verdict's ``seat_kind`` values, in the order of the confusion matrix.
+SEAT_KINDS = ("back", "backless", "none")
 
 #: The paper's functional-pose criterion: 1 − v_pred·v_true ≤ 0.01 (about 8.1°).
 POSE_TOLERANCE = 0.01
@@ -156,9 +160,38 @@ def compute_metrics(rows: list[dict]) -> dict:
                              "is_chair": bool(pr), "sitting_quality": s, "error": r.get("error")}
                             for r, t, pr, s in zip(rows, y_true, y_pred, score) if t != pr]
 
+    kinds = seat_kind_metrics(rows)
+    if kinds is not None:
+        out["seat_kind"] = kinds
+
     times = np.array([float((r.get("timings_s") or {}).get("total", math.nan)) for r in rows])
     times = times[np.isfinite(times)]
     if len(times):
         out["time_s"] = {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
                          "mean": float(times.mean()), "max": float(times.max()), "sum": float(times.sum())}
     return out
+
+
+def seat_kind_metrics(rows: list[dict]) -> dict | None:
+    """Seat kind (back / backless / none) against the labels' ``seat_kind``, over the rows that
+    have one (an error counts as "none"): confusion matrix (rows: truth, columns: verdict, in
+    ``SEAT_KINDS`` order), accuracy, per-kind precision and recall, and the "sittable" (back
+    or backless) precision and recall.  None when no row is labelled."""
+    from sklearn.metrics import confusion_matrix, precision_recall_fscore_support
+
+    have = [r for r in rows if r.get("seat_kind") in SEAT_KINDS]
+    if not have:
+        return None
+    truth = [r["seat_kind"] for r in have]
+    pred = [("none" if r.get("error") else r.get("verdict_seat_kind", "none")) for r in have]
+    m = confusion_matrix(truth, pred, labels=list(SEAT_KINDS))
+    p, rc, _, support = precision_recall_fscore_support(truth, pred, labels=list(SEAT_KINDS), zero_division=0)
+    t_sit = np.array([k != "none" for k in truth])
+    p_sit = np.array([k != "none" for k in pred])
+    tp = int((t_sit & p_sit).sum())
+    return {"labels": list(SEAT_KINDS), "matrix": m.tolist(), "n": len(have),
+            "accuracy": float(np.trace(m) / m.sum()),
+            "per_kind": {k: {"precision": float(p[i]), "recall": float(rc[i]), "n": int(support[i])}
+                         for i, k in enumerate(SEAT_KINDS)},
+            "sittable": {"precision": tp / int(p_sit.sum()) if p_sit.any() else None,
+                         "recall": tp / int(t_sit.sum()) if t_sit.any() else None}}

@@ -83,6 +83,8 @@ def evaluate_one(row: DatasetRow, settings: Settings, trials_dir: str | None = N
     else:
         verdict = im
     out = verdict.to_dict()
+    # The labels' columns keep their names in a result line; the verdict's seat kind moves aside.
+    out["verdict_seat_kind"] = out.pop("seat_kind")
     out.update(base)
     out["peak_rss_mib"] = _peak_rss_mib()
     if renders is not None:

@@ -116,7 +116,7 @@ class BulletWorld(World):
         q = np.asarray(joint_positions, float)
         for j in range(1, len(agent_mod.JOINTS)):
             pybullet.resetJointState(body, j, float(q[j]), 0.0, physicsClientId=cid)
-        locked = set(agent_mod.LOCKED_JOINTS) if motors == "reference" else set()
+        locked = set(agent_mod.locked_joints(motors))
         for j in range(1, len(agent_mod.JOINTS)):
             if j in locked:
                 continue  # keep pybullet's default velocity motor: the joint stays put

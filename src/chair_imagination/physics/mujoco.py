@@ -178,7 +178,7 @@ _GROUPS = _agent_groups()
 
 def _agent_key(agent, motors: str, q: np.ndarray, joint_friction: bool):
     s = agent.settings
-    locked = agent_mod.LOCKED_JOINTS if motors == "reference" else ()
+    locked = agent_mod.locked_joints(motors)
     return ("agent", float(agent.scale), tuple(float(m) for m in agent.link_masses_kg),
             bool(s.upper_arms), float(s.lateral_friction), float(s.restitution), motors,
             tuple(float(q[j]) for j in locked), bool(joint_friction))
@@ -254,8 +254,7 @@ class MujocoWorld(World):
 
     def add_agent(self, agent, *, base_position_m, base_quaternion_xyzw, joint_positions,
                   motors: str = "reference") -> int:
-        if motors not in ("reference", "passive"):
-            raise ValueError(f"unknown motors {motors!r} (reference or passive)")
+        agent_mod.locked_joints(motors)  # raises ValueError naming the modes
         h = self._new_handle()
         x, y, z, w = (float(v) for v in base_quaternion_xyzw)
         q = np.array(joint_positions, float)
@@ -720,7 +719,7 @@ class MujocoWorld(World):
         k = float(agent.scale)
         q = req["q"]
         motors = req["motors"]
-        locked = set(agent_mod.LOCKED_JOINTS) if motors == "reference" else set()
+        locked = set(agent_mod.locked_joints(motors))
         bodies = []  # MuJoCo body spec per group (None if skipped)
         for gi, (li, parent, chain) in enumerate(_GROUPS):
             lspec = agent_mod.LINKS[li]

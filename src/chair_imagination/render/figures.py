@@ -135,8 +135,13 @@ def _render_functional(im, shown: ShownTrial | None, rec: TrialRecording | None,
             scene.set_object(last.object_com_m, last.R_world_obb)
             scene.set_agent(last.link_positions_m, last.R_world_link)
             pts = np.vstack([_object_points(obj, last.object_com_m, last.R_world_obb), _agent_points(im.agent, last)])
+            if shown.is_chair:
+                scene.add_seat_markers(im.verdict.seats, im.agent.shoulder_width_m)
             kind = "functional pose" if shown.is_chair else "best attempt"
             subtitle = f"{kind}: {name}"
+            n = len(im.verdict.seats) if shown.is_chair else 0
+            if n:
+                subtitle = f"{kind}, {n} seat{'s' if n != 1 else ''} (red: where and which way to sit): {name}"
             footer = _trial_caption(im, shown, rec)
         else:
             # No trial: the object in its first stable pose (or as stored, on the floor).

@@ -8,6 +8,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from PIL import Image, ImageDraw
 
 from .. import agent as agent_mod
@@ -119,6 +120,30 @@ _FLOOR_RGBA = ((0.90, 0.90, 0.89, 1.0), (0.80, 0.82, 0.85, 1.0))
 _SKY_TOP, _SKY_BOTTOM = np.array([178, 198, 222]), np.array([238, 242, 247])
 # TinyRenderer's lighting coefficients (the floor is shaded the same way).
 _AMBIENT, _DIFFUSE = 0.5, 0.55
+
+
+#: Seat markers: a disc on the seat and an arrow the way a sitter faces.
+SEAT_RGBA = (0.90, 0.20, 0.25, 1.0)
+
+
+def seat_marker(point_m, facing, size_m: float) -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
+    """A disc lying on the seat at ``point_m`` and an arrow from it along ``facing`` (world)."""
+    p = np.asarray(point_m, float)
+    f = np.asarray(facing, float)
+    f = f / max(np.linalg.norm(f), 1e-12)
+    disc = trimesh.creation.cylinder(radius=0.25 * size_m, height=0.01 * size_m + 0.004, sections=32)
+    disc.apply_translation(p + [0.0, 0.0, 0.01])
+    shaft_len, head_len = 0.55 * size_m, 0.2 * size_m
+    shaft = trimesh.creation.cylinder(radius=0.03 * size_m, height=shaft_len, sections=12)
+    shaft.apply_translation([0.0, 0.0, shaft_len / 2])
+    head = trimesh.creation.cone(radius=0.08 * size_m, height=head_len, sections=16)
+    head.apply_translation([0.0, 0.0, shaft_len])
+    arrow = trimesh.util.concatenate([shaft, head])
+    # The arrow is built along +z: turn it onto the facing, lift it a little above the disc.
+    R = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], f)
+    arrow.apply_transform(R)
+    arrow.apply_translation(p + [0.0, 0.0, 0.03 * size_m + 0.01])
+    return disc, arrow
 
 
 def _floor_tile_m(size_m: float) -> float:
@@ -252,6 +277,12 @@ class _Scene:
                     _AGENT_THIGH_RGBA if k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH) else _AGENT_RGBA)
             self._agent_bodies.append((self._mesh_body(V, N, F, rgba), k))
             self._agent_tris_local.append((k, Vc[Fc]))
+
+    def add_seat_markers(self, seats: list, size_m: float) -> None:
+        """A marker (disc and facing arrow, world frame) per seat of a verdict's ``seats``."""
+        for seat in seats:
+            for part in seat_marker(seat["point_m"]["world"], seat["facing"]["world"], size_m):
+                self._mesh_body(part.vertices, part.vertex_normals, part.faces, SEAT_RGBA)
 
     # -- posing
     def set_object(self, com_m, R_world_obb) -> None:
