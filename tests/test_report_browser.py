@@ -81,6 +81,12 @@ def report(tmp_path):
     rows[0]["settings"] = Settings.preset("ci").to_dict()
     rows[0]["up_true"] = [0.0, 0.0, 1.0]
     rows[0]["functional_pose"] = {"up_in_mesh_frame": [0.0, math.sin(math.radians(10)), math.cos(math.radians(10))]}
+    # ... its seat, and the seat kinds of the labels and of the verdicts.
+    rows[0]["seats"] = [{"point_m": {"world": [0.2, 0.0, 0.45], "mesh": [0.1, 0.2, 0.45]},
+                         "facing": {"world": [1.0, 0.0, 0.0], "mesh": [0.0, 1.0, 0.0]}, "seat_height_m": 0.45,
+                         "seat_depth_m": 0.42, "seat_width_m": 0.5, "has_back": True, "n_sittings": 6}]
+    for r, truth, found in zip(rows, ("back", "back", "none", "none"), ("back", "none", "none", "none")):
+        r.update(seat_kind=truth, verdict_seat_kind=found)
     metrics = compute_metrics(rows)
     metrics.update(settings_preset="ci", engine="pybullet")
     page = write_report(rows, metrics, out)
@@ -109,6 +115,17 @@ def test_links_are_relative_and_survive_moving_the_folder(report, tmp_path):
         for u in links:
             assert not re.match(r"^[a-z]+:", u) and not u.startswith("/"), u
             assert (where / unquote(u)).is_file(), u
+
+
+def test_seat_count_and_kind_are_on_the_page(report):
+    page, _ = report
+    text = page.read_text()
+    assert "<th data-type='num'>seats</th>" in text or ">seats<" in text
+    assert "<h3>Seat kind</h3>" in text and "sittable (back or backless) precision" in text
+    assert ">1 back<" in text  # the chair's row: one seat, with a back
+    data = json.loads(re.search(r'id="objects-data">(.*?)</script>', text, re.S).group(1))
+    first = next(o for o in data if o["file"] == "chairs/a chair#1.obj")
+    assert first["seat_kind"] == "back" and first["seats"][0]["n_sittings"] == 6
 
 
 def _run(args, timeout=90):
@@ -245,6 +262,8 @@ def test_sorting_and_detail_panel(report, tmp_path):
         assert dt.js("document.getElementById('detail').dataset.file") == "chairs/a chair#1.obj"
         assert dt.js("document.getElementById('detail').dataset.imagesLoaded") == "3"
         assert dt.js("Array.from(document.querySelectorAll('#detail img')).every(i => i.naturalWidth > 0)")
+        detail = dt.js("document.getElementById('detail').textContent")
+        assert "seat 1" in detail and "0.5 m wide" in detail and "seat kind" in detail, detail
         dt.js("Array.from(document.querySelectorAll('#objects tbody tr'))"
               ".find(r => r.textContent.includes('tables/u.obj')).click()")
         dt.wait("document.getElementById('detail').dataset.file === 'tables/u.obj'")

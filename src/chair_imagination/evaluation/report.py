@@ -272,6 +272,8 @@ def _object_details(r: dict, renders: list[str], render_error: str | None) -> di
         "stable_poses": poses,
         "warnings": r.get("warnings") or [],
         "hull_fidelity": (r.get("object") or {}).get("hull_fidelity"),
+        "seat_kind": r.get("verdict_seat_kind"), "seat_kind_true": r.get("seat_kind") or None,
+        "seats": r.get("seats") or [],
     }
 
 
@@ -377,8 +379,8 @@ def _run_settings(rows: list[dict], out_dir: Path):
     return None
 
 
-def _confusion_table(metrics: dict) -> str:
-    conf = metrics.get("confusion") or {}
+def _confusion_table(metrics: dict, key: str = "confusion", none_label: str = "non_chair") -> str:
+    conf = metrics.get(key) or {}
     m = conf.get("matrix")
     if not m:
         return "<p>no labelled objects</p>"
@@ -388,9 +390,22 @@ def _confusion_table(metrics: dict) -> str:
     for i, l in enumerate(labels):
         cells = "".join(f"<td class='{'diag' if i == j else 'off'}'>{m[i][j]}</td>" for j in range(len(labels)))
         body += f"<tr><th scope='row'>{html.escape(str(l))}</th>{cells}</tr>"
-    note = " (objects that failed count as called non_chair)" if metrics.get("n_errors") else ""
+    note = f" (objects that failed count as called {none_label})" if metrics.get("n_errors") else ""
     return (f"<table class='confusion'><tr><th>label \\ verdict</th>{head}</tr>{body}</table>"
             f"<p class='note'>rows: label, columns: verdict{note}</p>")
+
+
+def _seat_kind_section(metrics: dict) -> str:
+    """The seat-kind confusion (``metrics["seat_kind"]``), or nothing for a set without labels."""
+    sk = metrics.get("seat_kind")
+    if not sk:
+        return ""
+    sit = sk.get("sittable") or {}
+    fmt = lambda v: "–" if v is None else f"{v:.2f}"  # noqa: E731
+    return (f"<h3>Seat kind</h3>{_confusion_table(metrics, 'seat_kind', 'none')}"
+            f"<p class='note'>{sk['n']} labelled objects, accuracy {sk['accuracy']:.3f}; sittable (back or "
+            f"backless) precision {fmt(sit.get('precision'))}, recall {fmt(sit.get('recall'))}. \"backless\": "
+            "not a chair by the paper's rule, but a body held upright stays perched on it.</p>")
 
 
 def _category_table(metrics: dict) -> str:
@@ -412,7 +427,8 @@ def _category_table(metrics: dict) -> str:
 
 _COLUMNS = (  # (header, sort type or "" for not sortable)
     ("render", ""), ("file", "str"), ("label", "str"), ("category", "str"), ("verdict", "str"),
-    ("result", "rank"), ("S", "num"), ("N", "num"), ("pose err °", "num"), ("poses", "num"), ("hull fill", "num"),
+    ("result", "rank"), ("S", "num"), ("N", "num"), ("seats", "num"), ("pose err °", "num"), ("poses", "num"),
+    ("hull fill", "num"),
     ("time s", "num"),
 )
 
@@ -453,6 +469,10 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
         T_txt, T_v = _num((r.get("timings_s") or {}).get("total"), "{:.1f}")
         F_txt, F_v = _num(_hull_fill(r), "{:.0%}")
         E_txt, E_v = _num(_pose_error(r), "{:.1f}")
+        seat_list = r.get("seats") if not r.get("error") else None
+        kind = r.get("verdict_seat_kind")
+        Z_v = str(len(seat_list)) if isinstance(seat_list, list) else ""
+        Z_txt = (f"{len(seat_list)} {esc(kind)}" if seat_list else esc(kind) if kind == "none" else "–")
         file = str(r.get("file", ""))
         cells = [
             ("", thumb),
@@ -462,7 +482,7 @@ def _object_rows(rows: list[dict], out_dir: Path) -> tuple[str, list[dict]]:
             (str(r.get("category", "")), esc(str(r.get("category", "")))),
             (_verdict_of(r), esc(_verdict_of(r))),
             (str(_STATUS_RANK[status]), f"<span class='badge {status}'>{status}</span>"),
-            (S_v, S_txt), (N_v, N_txt), (E_v, E_txt), (P_v, P_txt), (F_v, F_txt), (T_v, T_txt),
+            (S_v, S_txt), (N_v, N_txt), (Z_v, Z_txt), (E_v, E_txt), (P_v, P_txt), (F_v, F_txt), (T_v, T_txt),
         ]
         tds = "".join(f"<td data-v='{esc(v)}'>{c}</td>" for v, c in cells)
         out.append(f"<tr class='st-{status}' data-i='{i}' tabindex='0'>{tds}</tr>")
@@ -522,7 +542,7 @@ def write_report(rows: list[dict], metrics: dict, out_dir: Path, settings: "Sett
 <div id="notice" role="alert"></div>
 <div class="top">
 <div><h2>Metrics</h2>{_metrics_table(metrics)}</div>
-<div><h2>Confusion</h2>{_confusion_table(metrics)}<div class="cats-box">{_category_table(metrics)}</div></div>
+<div><h2>Confusion</h2>{_confusion_table(metrics)}{_seat_kind_section(metrics)}<div class="cats-box">{_category_table(metrics)}</div></div>
 </div>
 {_rule_section(settings)}
 <div class="plots">{plot_imgs}</div>

@@ -74,6 +74,16 @@
       row('hull fill', fmt(100 * hf.filled_share) + ' % of the footprint (' + fmt(hf.filled_m2) + ' m²; ' +
           fmt(100 * hf.filled_share_before) + ' % before refinement, ' + hf.n_split + ' hulls split)');
     }
+    if (o.seat_kind) {
+      var kinds = {back: 'a chair (sitting with a back)', backless: 'a backless seat (holds a perching body)', none: 'none found'};
+      row('seat kind', (kinds[o.seat_kind] || o.seat_kind) + (o.seat_kind_true ? ' (label: ' + o.seat_kind_true + ')' : ''));
+    }
+    (o.seats || []).forEach(function (s, k) {
+      var p = s.point_m.world, f = s.facing.world;
+      row('seat ' + (k + 1), 'at (' + [p[0], p[1], p[2]].map(function (v) { return fmt(v); }).join(', ') + ') m, facing (' +
+          fmt(f[0]) + ', ' + fmt(f[1]) + '), ' + fmt(s.seat_width_m) + ' m wide, ' + fmt(s.seat_depth_m) + ' m deep, ' +
+          (s.has_back ? 'with' : 'no') + ' back, ' + s.n_sittings + ' sittings');
+    });
     row('time', fmt(o.time_s) + ' s');
     row('path', o.path || o.file);
     panel.appendChild(dl);
