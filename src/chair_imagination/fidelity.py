@@ -500,48 +500,23 @@ def refine_hulls(hulls, vertices, faces, s: FidelitySettings | None = None, *, s
 
 def _merge_keeping_surface(points: list[np.ndarray], max_hulls: int, maps: TopMaps, s: FidelitySettings,
                            protected: dict) -> list[np.ndarray]:
-    """Greedily merge hulls (least added bounding-box volume first) down to ``max_hulls``,
-    skipping merges that fill more of the ``protected`` cells than their two parts did, and
-    pairs farther apart than the tolerance (they would bridge air).  Stops, above the cap if
-    need be, once ``s.max_merge_tries`` merges were refused: the surface matters more than the
-    cap."""
+    """Greedily merge hulls (``preprocess.greedy_box_merge``: least added bounding-box volume
+    first) down to ``max_hulls``, skipping merges that fill more of the ``protected`` cells than
+    their two parts did, and pairs farther apart than the tolerance (they would bridge air).
+    Stops, above the cap if need be, once ``s.max_merge_tries`` merges were refused: the surface
+    matters more than the cap."""
+    from .preprocess import greedy_box_merge
+
     pts = [np.asarray(p, float) for p in points]
-    n = len(pts)
-    if n <= max_hulls:
+    if len(pts) <= max_hulls:
         return pts
-    lo = np.array([p.min(axis=0) for p in pts])
-    hi = np.array([p.max(axis=0) for p in pts])
-    bad = np.array([_badness(p, maps, s, protected)[0] for p in pts])
-    alive = np.ones(n, bool)
+    bad = [_badness(p, maps, s, protected)[0] for p in pts]
 
-    def box_vol(a, b):
-        return np.prod(np.maximum(b - a, 0.0), axis=-1)
-
-    own = box_vol(lo, hi)
-    cost = box_vol(np.minimum(lo[:, None], lo[None]), np.maximum(hi[:, None], hi[None])) - own[:, None] - own[None]
-    np.fill_diagonal(cost, np.inf)
-    gap = np.max(np.maximum(lo[:, None] - hi[None], lo[None] - hi[:, None]), axis=-1)
-    cost[gap > s.tol_m] = np.inf
-    refused = 0
-    while alive.sum() > max_hulls and refused < s.max_merge_tries:
-        k = int(np.argmin(cost))
-        if not np.isfinite(cost.flat[k]):
-            break
-        i, j = np.unravel_index(k, cost.shape)
-        b, _, verts = _badness(np.vstack([pts[i], pts[j]]), maps, s, protected)
+    def merge(i, j, stacked):
+        b, _, verts = _badness(stacked, maps, s, protected)
         if verts is None or b > bad[i] + bad[j] + 0.2 * s.min_area_m2:
-            cost[i, j] = cost[j, i] = np.inf
-            refused += 1
-            continue
-        pts[i], bad[i] = verts, b
-        lo[i], hi[i] = verts.min(axis=0), verts.max(axis=0)
-        own[i] = box_vol(lo[i], hi[i])
-        alive[j] = False
-        cost[j, :] = cost[:, j] = np.inf
-        row = box_vol(np.minimum(lo[i], lo), np.maximum(hi[i], hi)) - own[i] - own
-        row[~alive] = np.inf
-        row[i] = np.inf
-        g = np.max(np.maximum(lo[i] - hi, lo - hi[i]), axis=-1)
-        row[g > s.tol_m] = np.inf
-        cost[i, :] = cost[:, i] = row
-    return [pts[k] for k in np.flatnonzero(alive)]
+            return None
+        bad[i] = b
+        return verts
+
+    return greedy_box_merge(pts, max_hulls, max_gap_m=s.tol_m, merge=merge, max_refusals=s.max_merge_tries)

@@ -503,15 +503,34 @@ def refined_hulls(mesh_obb, hulls, s: PreprocessSettings, *, seed: int = 0, refi
 
 
 def merge_hulls(hulls, max_hulls: int):
-    """Greedily merge hulls until at most ``max_hulls`` remain.
+    """Greedily merge hulls until at most ``max_hulls`` remain (:func:`greedy_box_merge`).
 
-    Each step merges the pair whose common bounding box (OBB frame) adds the least volume to the
-    two boxes, so overlapping and touching neighbours go first and the concavities between
-    separate parts (the space under a seat, between a seat and a backrest) are filled last.
-    Collision cost grows with the number of hulls, and decomposers return up to a few hundred on
-    real meshes.  Box volumes make each step a vectorised O(n²) update.
+    Overlapping and touching neighbours go first, and the concavities between separate parts
+    (the space under a seat, between a seat and a backrest) are filled last.  Collision cost
+    grows with the number of hulls, and decomposers return up to a few hundred on real meshes.
     """
-    pts = [np.asarray(v, np.float64) for v, _ in hulls]
+    out = []
+    for pts in greedy_box_merge([v for v, _ in hulls], max_hulls):
+        h = _hull(pts)
+        if h is not None:
+            out.append(h)
+    return out
+
+
+def greedy_box_merge(points, max_hulls: int, *, max_gap_m: float = math.inf, merge=None,
+                     max_refusals: float = math.inf) -> list[np.ndarray]:
+    """Merge point sets (each (n_k, 3), one per hull) two at a time down to ``max_hulls``.
+
+    Each step takes the pair whose common bounding box adds the least volume to its two boxes
+    (a vectorised O(n²) update of box volumes).  Pairs whose boxes lie more than ``max_gap_m``
+    apart are never merged.  ``merge(i, j, stacked)``, when given, returns the merged points or
+    None to refuse the pair; after ``max_refusals`` refusals, or when no pair is left, the
+    merging stops above the cap.  Without it the union is the two sets stacked.  Returns the
+    surviving point sets, in input order.
+    """
+    pts = [np.asarray(p, np.float64) for p in points]
+    if len(pts) <= max_hulls:
+        return pts
     lo = np.array([p.min(axis=0) for p in pts])
     hi = np.array([p.max(axis=0) for p in pts])
     alive = np.ones(len(pts), bool)
@@ -519,27 +538,38 @@ def merge_hulls(hulls, max_hulls: int):
     def box_vol(a, b):
         return np.prod(np.maximum(b - a, 0.0), axis=-1)
 
+    def too_far(row_lo, row_hi, lo_, hi_):
+        return np.max(np.maximum(row_lo - hi_, lo_ - row_hi), axis=-1) > max_gap_m
+
     own = box_vol(lo, hi)
     cost = box_vol(np.minimum(lo[:, None], lo[None]), np.maximum(hi[:, None], hi[None])) - own[:, None] - own[None]
     np.fill_diagonal(cost, np.inf)
-    while alive.sum() > max_hulls:
-        i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
-        pts[i] = np.vstack([pts[i], pts[j]])
-        lo[i] = np.minimum(lo[i], lo[j])
-        hi[i] = np.maximum(hi[i], hi[j])
+    if math.isfinite(max_gap_m):
+        cost[too_far(lo[:, None], hi[:, None], lo[None], hi[None])] = np.inf
+    refused = 0
+    while alive.sum() > max_hulls and refused < max_refusals:
+        k = int(np.argmin(cost))
+        if not np.isfinite(cost.flat[k]):
+            break
+        i, j = np.unravel_index(k, cost.shape)
+        stacked = np.vstack([pts[i], pts[j]])
+        merged = stacked if merge is None else merge(i, j, stacked)
+        if merged is None:
+            cost[i, j] = cost[j, i] = np.inf
+            refused += 1
+            continue
+        pts[i] = merged
+        lo[i], hi[i] = merged.min(axis=0), merged.max(axis=0)
         own[i] = box_vol(lo[i], hi[i])
         alive[j] = False
         cost[j, :] = cost[:, j] = np.inf
         row = box_vol(np.minimum(lo[i], lo), np.maximum(hi[i], hi)) - own[i] - own
         row[~alive] = np.inf
         row[i] = np.inf
+        if math.isfinite(max_gap_m):
+            row[too_far(lo[i], hi[i], lo, hi)] = np.inf
         cost[i, :] = cost[:, i] = row
-    out = []
-    for k in np.flatnonzero(alive):
-        h = _hull(pts[k])
-        if h is not None:
-            out.append(h)
-    return out
+    return [pts[k] for k in np.flatnonzero(alive)]
 
 
 def _volume(points: np.ndarray) -> float:
