@@ -136,25 +136,7 @@ def imagine(mesh_or_path: MeshInput, settings: Settings | None = None,
     """
     s = settings or Settings.preset(DEFAULT_PRESET)
     t_start = time.perf_counter()
-    if isinstance(mesh_or_path, (trimesh.Trimesh, trimesh.Scene)):
-        label = name or "<mesh>"
-        if isinstance(mesh_or_path, trimesh.Trimesh):
-            mesh = mesh_or_path.copy()
-        elif not mesh_or_path.geometry:
-            raise InputError(f"{label}: the scene holds no geometry")
-        else:  # flattened as a scene file is: every node's transform applied, only triangles kept
-            mesh = as_single_mesh(mesh_or_path, label, "scene")
-        if units != "m" or scale != 1.0:
-            from .io import UNITS_M
-
-            mesh.apply_scale(UNITS_M[units] * scale)
-        validate_mesh(mesh, label)
-    elif isinstance(mesh_or_path, (str, os.PathLike)):
-        label = name or str(mesh_or_path)
-        mesh = load_mesh(mesh_or_path, units=units, scale=scale)
-    else:
-        raise InputError(f"{name or mesh_or_path!r}: expected a file path, a trimesh.Trimesh or a trimesh.Scene")
-
+    label, mesh = _input_mesh(mesh_or_path, units, scale, name)
     obj = prepare(mesh, s.preprocess, name=label, seed=s.seed)
     t_pre = time.perf_counter()
 
@@ -195,6 +177,27 @@ def imagine(mesh_or_path: MeshInput, settings: Settings | None = None,
         return Imagination(obj=obj, poses=poses, drops=drops, agent=agent, outcomes=outcomes,
                            verdict=verdict, settings=s, mesh=mesh, seats=found_seats, probes=probes)
     return verdict
+
+
+def _input_mesh(mesh_or_path: MeshInput, units: str, scale: float, name: str | None) -> tuple[str, trimesh.Trimesh]:
+    """(label, mesh in metres) of what ``imagine`` was handed; InputError when it cannot be used."""
+    if isinstance(mesh_or_path, (str, os.PathLike)):
+        return name or str(mesh_or_path), load_mesh(mesh_or_path, units=units, scale=scale)
+    if not isinstance(mesh_or_path, (trimesh.Trimesh, trimesh.Scene)):
+        raise InputError(f"{name or mesh_or_path!r}: expected a file path, a trimesh.Trimesh or a trimesh.Scene")
+    label = name or "<mesh>"
+    if isinstance(mesh_or_path, trimesh.Trimesh):
+        mesh = mesh_or_path.copy()
+    elif not mesh_or_path.geometry:
+        raise InputError(f"{label}: the scene holds no geometry")
+    else:  # flattened as a scene file is: every node's transform applied, only triangles kept
+        mesh = as_single_mesh(mesh_or_path, label, "scene")
+    if units != "m" or scale != 1.0:
+        from .io import UNITS_M
+
+        mesh.apply_scale(UNITS_M[units] * scale)
+    validate_mesh(mesh, label)
+    return label, mesh
 
 
 @dataclass(frozen=True)

@@ -202,6 +202,27 @@ def generate_dataset(
         extent along ``u`` in metres.  Floats are rounded to the 9 decimals
         written to the CSV.
     """
+    formats = _check_dataset_args(n, seed, chair_fraction, formats, soup, soup_fraction)
+    out_dir = Path(out_dir)
+    (out_dir / "meshes").mkdir(parents=True, exist_ok=True)
+    kinds = _dataset_kinds(n, chair_fraction, np.random.default_rng(seed))
+    id_digits = max(4, len(str(max(n - 1, 0))))
+    with_soup = soup != "none"
+    soup_of = _soup_choice(kinds, seed, soup, soup_fraction)
+    rows: list[dict] = []
+    for index, kind in enumerate(kinds):
+        ext = formats[index % len(formats)]
+        rel_path = f"meshes/s_{index:0{id_digits}d}_{kind}.{ext}"
+        row = _write_object(out_dir, rel_path, kind, seed * 100003 + index, soup_of[index], ext)
+        if with_soup:
+            row[SOUP_COLUMN] = soup_of[index]
+        rows.append(row)
+    _write_labels(out_dir / "labels.csv", rows, with_soup)
+    return rows
+
+
+def _check_dataset_args(n, seed, chair_fraction, formats, soup, soup_fraction) -> tuple[str, ...]:
+    """Raise ValueError on a bad argument of :func:`generate_dataset`; the formats, normalised."""
     if n < 0:
         raise ValueError("n must be non-negative")
     if seed < 0:
@@ -215,80 +236,48 @@ def generate_dataset(
     formats = tuple(str(f).lower().lstrip(".") for f in formats)
     if not formats or any(f not in SUPPORTED_FORMATS for f in formats):
         raise ValueError(f"formats must be a non-empty subset of {SUPPORTED_FORMATS}, got {formats}")
+    return formats
 
-    out_dir = Path(out_dir)
-    mesh_dir = out_dir / "meshes"
-    mesh_dir.mkdir(parents=True, exist_ok=True)
-    kinds = _dataset_kinds(n, chair_fraction, np.random.default_rng(seed))
-    id_digits = max(4, len(str(max(n - 1, 0))))
-    with_soup = soup != "none"
-    soup_of = ["none"] * n
-    if with_soup:
-        # Its own stream: the kinds, shapes and poses stay those of the clean set.
-        pick_rng = np.random.default_rng([seed, 5017])
-        for label in ("chair", "non_chair"):
-            members = [i for i, kind in enumerate(kinds) if KINDS[kind].label == label]
-            n_soup = int(np.floor(len(members) * soup_fraction + 0.5))
-            for k in pick_rng.permutation(len(members))[:n_soup]:
-                soup_of[members[k]] = soup
+
+def _soup_choice(kinds: list[str], seed: int, soup: str, soup_fraction: float) -> list[str]:
+    """Each object's soup level: ``soup`` for a ``soup_fraction`` of each label, else "none"."""
+    soup_of = ["none"] * len(kinds)
+    if soup == "none":
+        return soup_of
+    # Its own stream: the kinds, shapes and poses stay those of the clean set.
+    pick_rng = np.random.default_rng([seed, 5017])
+    for label in ("chair", "non_chair"):
+        members = [i for i, kind in enumerate(kinds) if KINDS[kind].label == label]
+        n_soup = int(np.floor(len(members) * soup_fraction + 0.5))
+        for k in pick_rng.permutation(len(members))[:n_soup]:
+            soup_of[members[k]] = soup
+    return soup_of
+
+
+def _write_object(out_dir: Path, rel_path: str, kind: str, object_seed: int, soup: str, ext: str) -> dict:
+    """Build, rotate and write one object; its labels row (``CSV_COLUMNS`` keys)."""
+    # Independent streams for shape and pose, so changing one builder's random draws never
+    # changes the rotation of the object.  (spawn(3) begins with the same two children as spawn(2).)
+    shape_ss, pose_ss, soup_ss = np.random.SeedSequence(object_seed).spawn(3)
+    mesh, info = make_object(kind, np.random.default_rng(shape_ss), soup=soup, soup_rng=np.random.default_rng(soup_ss))
+    R_file_from_canonical = Rotation.random(random_state=np.random.default_rng(pose_ss)).as_matrix()
+    vertices_file = mesh.vertices @ R_file_from_canonical.T
+    mesh_file = trimesh.Trimesh(vertices=vertices_file, faces=mesh.faces, process=False)
+    up_file = R_file_from_canonical @ np.array([0.0, 0.0, 1.0])
+    (out_dir / rel_path).write_bytes(_export_bytes(mesh_file, ext))
+    return {"file": rel_path, "label": info["label"], "seat_kind": info["seat_kind"], "category": info["category"],
+            "style": info["style"], "toy": False, "up_x": float(_fmt(up_file[0])), "up_y": float(_fmt(up_file[1])),
+            "up_z": float(_fmt(up_file[2])), "height_m": float(_fmt(info["height_m"])), "n_faces": info["n_faces"],
+            "seed": object_seed}
+
+
+def _write_labels(path: Path, rows: list[dict], with_soup: bool) -> None:
     columns = CSV_COLUMNS + ((SOUP_COLUMN,) if with_soup else ())
-
-    rows: list[dict] = []
-    for index, kind in enumerate(kinds):
-        object_seed = seed * 100003 + index
-        # Independent streams for shape and pose, so changing one builder's
-        # random draws never changes the rotation of the object.
-        # (spawn(3) begins with the same two children as spawn(2).)
-        shape_ss, pose_ss, soup_ss = np.random.SeedSequence(object_seed).spawn(3)
-        mesh, info = make_object(kind, np.random.default_rng(shape_ss), soup=soup_of[index],
-                                 soup_rng=np.random.default_rng(soup_ss))
-        R_file_from_canonical = Rotation.random(random_state=np.random.default_rng(pose_ss)).as_matrix()
-        vertices_file = mesh.vertices @ R_file_from_canonical.T
-        mesh_file = trimesh.Trimesh(vertices=vertices_file, faces=mesh.faces, process=False)
-        up_file = R_file_from_canonical @ np.array([0.0, 0.0, 1.0])
-
-        ext = formats[index % len(formats)]
-        rel_path = f"meshes/s_{index:0{id_digits}d}_{kind}.{ext}"
-        (out_dir / rel_path).write_bytes(_export_bytes(mesh_file, ext))
-
-        rows.append(
-            {
-                "file": rel_path,
-                "label": info["label"],
-                "seat_kind": info["seat_kind"],
-                "category": info["category"],
-                "style": info["style"],
-                "toy": False,
-                "up_x": float(_fmt(up_file[0])),
-                "up_y": float(_fmt(up_file[1])),
-                "up_z": float(_fmt(up_file[2])),
-                "height_m": float(_fmt(info["height_m"])),
-                "n_faces": info["n_faces"],
-                "seed": object_seed,
-            }
-        )
-        if with_soup:
-            rows[-1][SOUP_COLUMN] = soup_of[index]
-
-    with open(out_dir / "labels.csv", "w", newline="", encoding="utf-8") as handle:
+    with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(columns)
         for row in rows:
-            writer.writerow(
-                [
-                    row["file"],
-                    row["label"],
-                    row["seat_kind"],
-                    row["category"],
-                    row["style"],
-                    "true" if row["toy"] else "false",
-                    _fmt(row["up_x"]),
-                    _fmt(row["up_y"]),
-                    _fmt(row["up_z"]),
-                    _fmt(row["height_m"]),
-                    str(row["n_faces"]),
-                    str(row["seed"]),
-                ]
-                + ([row[SOUP_COLUMN]] if with_soup else [])
-            )
-    return rows
+            writer.writerow([row["file"], row["label"], row["seat_kind"], row["category"], row["style"],
+                             "true" if row["toy"] else "false", _fmt(row["up_x"]), _fmt(row["up_y"]),
+                             _fmt(row["up_z"]), _fmt(row["height_m"]), str(row["n_faces"]), str(row["seed"])]
+                            + ([row[SOUP_COLUMN]] if with_soup else []))
