@@ -128,6 +128,27 @@ def load_mesh(
     """
     p = Path(path)
     name = str(path)
+    scale = _check_units_and_scale(units, scale, name)
+    suffix, size, head = _check_file(p, name)
+
+    # Loaders warn (numpy RuntimeWarnings, trimesh log records) about what we report ourselves:
+    # keep stderr to the one line the command line prints.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _sniff(head, size, suffix, name)
+        loaded = _read(p, suffix, name, size, head)
+        mesh = as_single_mesh(loaded, name, _FORMAT[suffix])
+        if suffix != ".obj" and suffix != ".off":
+            _check_float32_precision(mesh, name)
+        factor = UNITS_M[units] * float(scale)
+        if factor != 1.0:
+            mesh.apply_scale(factor)
+        validate_mesh(mesh, name)
+    return mesh
+
+
+def _check_units_and_scale(units: str, scale, name: str) -> float:
+    """The scale as a float; InputError for an unknown unit or a scale that is not positive."""
     if units not in UNITS_M:
         raise InputError(f"{name}: unknown unit {units!r} (use m, cm, mm or in)")
     try:
@@ -136,6 +157,12 @@ def load_mesh(
         raise InputError(f"{name}: --scale must be a positive number, not {scale!r}") from None
     if not np.isfinite(scale) or scale <= 0:
         raise InputError(f"{name}: --scale must be a positive number, not {scale}")
+    return scale
+
+
+def _check_file(p: Path, name: str) -> tuple[str, int, bytes]:
+    """(suffix, size in bytes, first bytes) of a readable, non-empty mesh file of a supported
+    type, or InputError saying why not."""
     try:
         exists = p.exists()
     except OSError as exc:  # e.g. a name too long for the file system
@@ -171,21 +198,7 @@ def load_mesh(
             head = fh.read(_HEAD_BYTES)
     except OSError as exc:
         raise InputError(f"{name}: cannot read ({exc.strerror or exc})") from None
-
-    # Loaders warn (numpy RuntimeWarnings, trimesh log records) about what we report ourselves:
-    # keep stderr to the one line the command line prints.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        _sniff(head, size, suffix, name)
-        loaded = _read(p, suffix, name, size, head)
-        mesh = as_single_mesh(loaded, name, _FORMAT[suffix])
-        if suffix != ".obj" and suffix != ".off":
-            _check_float32_precision(mesh, name)
-        factor = UNITS_M[units] * float(scale)
-        if factor != 1.0:
-            mesh.apply_scale(factor)
-        validate_mesh(mesh, name)
-    return mesh
+    return suffix, size, head
 
 
 def validate_mesh(mesh: trimesh.Trimesh, name: str) -> None:
