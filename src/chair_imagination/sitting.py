@@ -156,7 +156,6 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
     """
     s = settings.sitting
     s_agent = settings.agent
-    watched = tuple(int(j) for j in np.flatnonzero(np.asarray(settings.affordance.joint_weights) > 0))
     R, com, base = trial_placement(obj, pose, spec, s)
     world.reset(time_step_s=s.time_step_s, gravity_mps2=s.gravity_mps2, solver_iterations=s.solver_iterations)
     world.add_ground(lateral_friction=1.0)
@@ -168,13 +167,20 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
                           motors="perch" if perch else s_agent.motors)
     if recorder is not None:
         recorder(world, body, who, 0)
-    end = "steps"
+    steps, end = _simulate(world, body, who, agent, settings, recorder)
+    return _record(world, body, who, obj, pose, spec, settings, steps, end)
+
+
+def _simulate(world, body: int, who: int, agent, settings: Settings, recorder) -> tuple[int, str]:
+    """Step a trial to its end: (steps simulated, how it ended; see ``SittingTrial.end``)."""
+    s = settings.sitting
+    a = settings.affordance
+    watched = tuple(int(j) for j in np.flatnonzero(np.asarray(a.joint_weights) > 0))
     calm = 0
     steps = 0
     check = int(s.check_every_steps)
     total = int(s.steps)
     fallen_z = agent.pelvis_floor_height_m + s.fallen_pelvis_margin_m
-    a = settings.affordance
     tumbled_L = float(s.tumbled_link_score)
     axes_ref = agent_mod.link_reference_axes(a.link_reference) if tumbled_L > 0 else None
     while steps < total:
@@ -190,19 +196,24 @@ def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Se
         if base_pos[2] < fallen_z and world.touches_ground(who):
             c = world.contacts(who, body)
             if c.count(agent_mod.RIGHT_THIGH) == 0 and c.count(agent_mod.LEFT_THIGH) == 0:
-                end = "fallen"
-                break
+                return steps, "fallen"
         if tumbled_L > 0 and steps >= s.tumbled_after_steps and affordance.link_score(
                 world.scored_axes(who), axes_ref, a.link_weights, a.link_threefold) > tumbled_L:
-            end = "tumbled"
-            break
+            return steps, "tumbled"
         v_agent, v_obj, w_obj, qd_max = world.settle_speeds(who, body, watched)
         quiet = (v_agent < s.settle_base_speed_mps and v_obj < s.settle_base_speed_mps
                  and w_obj < s.settle_joint_speed_rad_s and qd_max < s.settle_joint_speed_rad_s)
         calm = calm + check if quiet else 0
         if calm >= s.settle_window_steps:
-            end = "settled"
-            break
+            return steps, "settled"
+    return steps, "steps"
+
+
+def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, settings: Settings, steps: int,
+            end: str) -> SittingTrial:
+    """The raw record of a trial's end state (only reads the world)."""
+    s = settings.sitting
+    a = settings.affordance
     q = world.joint_positions(who)
     com_end, R_end = world.object_pose(body)
     axes = world.scored_axes(who)
