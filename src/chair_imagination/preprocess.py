@@ -51,7 +51,7 @@ from .io import InputError
 from ._proc import atomic_write_bytes, die_with_parent, quiet_stdout
 from .settings import PreprocessSettings
 
-__all__ = ["PreparedObject", "prepare", "obb_transform", "decompose", "mass_properties",
+__all__ = ["PreparedObject", "prepare", "check_size", "obb_transform", "decompose", "mass_properties",
            "cache_dir", "DECOMPOSITION_VERSION"]
 
 #: Bump when the decomposition code changes in a way that changes its output.
@@ -133,18 +133,7 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     """
     s = settings or PreprocessSettings()
     n_faces_in = int(len(mesh.faces))
-    largest = float(np.ptp(mesh.vertices, axis=0).max())
-    if largest < s.min_extent_m:
-        factor = 10.0 ** round(math.log10(0.5 / max(largest, 1e-12)))
-        raise InputError(
-            f"{name}: implausibly small ({largest * 1000:.3g} mm across); if it is not meant to be "
-            f"that small, pass --scale {factor:g} (or the --units its coordinates are in)")
-    if largest > s.max_extent_m:
-        hint = next((f"--units {u}" for u, f in (("cm", 0.01), ("in", 0.0254), ("mm", 0.001))
-                     if s.min_extent_m * 5 <= largest * f <= s.max_extent_m / 2), "--scale")
-        raise InputError(
-            f"{name}: implausibly large ({largest:.4g} m across); if the file is not in metres, "
-            f"pass {hint}")
+    check_size(mesh, s, name)
 
     # The frame first, on the whole mesh: then everything after it (simplification included)
     # sees the same numbers whatever the orientation of the input.
@@ -173,15 +162,7 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
     decomposition_s = time.perf_counter() - t0
 
     watertight = bool(obb_mesh.is_watertight)
-    if s.mass_source == "mesh_if_watertight" and watertight and obb_mesh.volume > 0:
-        mass, com, inertia = _mesh_mass_properties(obb_mesh, s.density_kg_m3)
-        mass_from = "mesh"
-    else:
-        # Before merging: merged hulls fill concavities (a vase's hollow), the mass should not.
-        mass, com, inertia = mass_properties(all_hulls, s.density_kg_m3)
-        mass_from = "hulls"
-    if not (mass > 0 and np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
-        raise InputError(f"{name}: no volume (mass properties are degenerate)")
+    mass, com, inertia, mass_from = _mass(obb_mesh, watertight, all_hulls, s, name)
 
     info = {
         "n_faces_input": n_faces_in,
@@ -202,6 +183,38 @@ def prepare(mesh: trimesh.Trimesh, settings: PreprocessSettings | None = None, *
         vertices_obb_m=v_obb, faces=faces, hulls=tuple(hulls), mass_kg=float(mass),
         com_obb_m=np.asarray(com, float), inertia_obb_kgm2=np.asarray(inertia, float), info=info,
     )
+
+
+def check_size(mesh: trimesh.Trimesh, s: PreprocessSettings, name: str) -> None:
+    """InputError, with the --scale or --units that would fix it, for a mesh implausibly small
+    or large for furniture (``s.min_extent_m``, ``s.max_extent_m``)."""
+    largest = float(np.ptp(mesh.vertices, axis=0).max())
+    if largest < s.min_extent_m:
+        factor = 10.0 ** round(math.log10(0.5 / max(largest, 1e-12)))
+        raise InputError(
+            f"{name}: implausibly small ({largest * 1000:.3g} mm across); if it is not meant to be "
+            f"that small, pass --scale {factor:g} (or the --units its coordinates are in)")
+    if largest > s.max_extent_m:
+        hint = next((f"--units {u}" for u, f in (("cm", 0.01), ("in", 0.0254), ("mm", 0.001))
+                     if s.min_extent_m * 5 <= largest * f <= s.max_extent_m / 2), "--scale")
+        raise InputError(
+            f"{name}: implausibly large ({largest:.4g} m across); if the file is not in metres, "
+            f"pass {hint}")
+
+
+def _mass(obb_mesh: trimesh.Trimesh, watertight: bool, all_hulls, s: PreprocessSettings, name: str):
+    """(mass kg, COM (3,), inertia (3, 3), "mesh" or "hulls") in the OBB frame; InputError when
+    they are degenerate."""
+    if s.mass_source == "mesh_if_watertight" and watertight and obb_mesh.volume > 0:
+        mass, com, inertia = _mesh_mass_properties(obb_mesh, s.density_kg_m3)
+        mass_from = "mesh"
+    else:
+        # Before merging: merged hulls fill concavities (a vase's hollow), the mass should not.
+        mass, com, inertia = mass_properties(all_hulls, s.density_kg_m3)
+        mass_from = "hulls"
+    if not (mass > 0 and np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
+        raise InputError(f"{name}: no volume (mass properties are degenerate)")
+    return mass, com, inertia, mass_from
 
 
 def obb_transform(mesh: trimesh.Trimesh, *, canonical: bool = False) -> tuple[np.ndarray, np.ndarray]:
