@@ -717,11 +717,9 @@ class MujocoWorld(World):
         agent = req["agent"]
         s = agent.settings
         k = float(agent.scale)
-        q = req["q"]
-        motors = req["motors"]
-        locked = set(agent_mod.locked_joints(motors))
+        locked = set(agent_mod.locked_joints(req["motors"]))
         bodies = []  # MuJoCo body spec per group (None if skipped)
-        for gi, (li, parent, chain) in enumerate(_GROUPS):
+        for li, parent, chain in _GROUPS:
             lspec = agent_mod.LINKS[li]
             m = float(agent.link_masses_kg[li])
             has_shape = lspec.shape != "none" and m > 0 and not (
@@ -742,41 +740,7 @@ class MujocoWorld(World):
                                             quat=[1.0, 0.0, 0.0, 0.0])
                 b.add_freejoint(name=f"a{h}_free")
             else:
-                pb = bodies[parent]
-                origin = np.asarray(agent_mod.JOINTS[chain[0]].origin, float) * k
-                # Fold locked joints (constant rotations) to the front of the body's hinges.
-                M = np.eye(3)
-                hinges = []  # [joint index, axis]
-                for j in chain:
-                    js = agent_mod.JOINTS[j]
-                    if js.kind != "revolute":
-                        continue
-                    if j in locked:
-                        C = _axis_rot(js.axis, float(q[j]))
-                        M = M @ C
-                        hinges = [[jj, C.T @ ax] for jj, ax in hinges]
-                    else:
-                        hinges.append([j, np.asarray(js.axis, float)])
-                b = pb.add_body(name=f"a{h}_{lspec.name}", pos=origin.tolist(), quat=_quat_wxyz(M).tolist())
-                for j, ax in hinges:
-                    js = agent_mod.JOINTS[j]
-                    jt = b.add_joint(name=f"a{h}_{js.name}", type=mujoco.mjtJoint.mjJNT_HINGE,
-                                     axis=[float(x) for x in ax])
-                    jt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-                    jt.range = [js.lower, js.upper]
-                    _set_damping(jt, float(js.damping))
-                    if self.joint_friction:
-                        jt.frictionloss = float(js.friction)
-                    if motors == "reference" and j == agent_mod.SPRUNG_JOINT:
-                        act = spec.add_actuator(name=f"a{h}_spring_{js.name}", target=jt.name,
-                                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
-                        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-                        act.gainprm = [SPRING_KP] + [0.0] * 9
-                        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-                        act.biasprm = [0.0, -SPRING_KP, -SPRING_KV] + [0.0] * 7
-                        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-                        act.forcerange = [-SPRING_FORCE_NM, SPRING_FORCE_NM]
-                        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+                b = self._add_link_body(spec, bodies[parent], h, lspec, chain, req, locked, k)
                 mass, com, I = m, offset, I_link
                 if mass <= 0:
                     mass, com, I = 1e-6, np.zeros(3), np.eye(3) * 1e-9
@@ -785,32 +749,74 @@ class MujocoWorld(World):
             b.ipos = [float(x) for x in com]
             b.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
             if has_shape:
-                r = lspec.radius * k
-                if lspec.shape == "sphere":
-                    shapes = [dict(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=offset.tolist())]
-                else:
-                    # A capsule is the union of n equal, overlapping capsules along its axis.
-                    n = self.capsule_segments.get(chain[-1], 1)
-                    L = lspec.length * k
-                    shapes = []
-                    for i in range(n):
-                        y0 = offset[1] - 0.5 * L + i * L / n
-                        shapes.append(dict(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[r, 0.5 * L / n, 0],
-                                           fromto=[offset[0], y0, offset[2], offset[0], y0 + L / n, offset[2]]))
-                for i, shape in enumerate(shapes):
-                    gname = f"a{h}_{lspec.name}_geom{i}"
-                    g = b.add_geom(name=gname, **shape)
-                    g.contype, g.conaffinity = _AGENT_BITS
-                    g.condim = 3
-                    g.priority = 0
-                    if self.contact_margin_m > 0:
-                        g.margin = g.gap = self.contact_margin_m
-                    g.friction = [float(s.lateral_friction), 0.005, 0.0001]
-                    g.solref = [CONTACT_TIMECONST_S, restitution_to_dampratio(s.restitution)]
-                    g.mass = 0.0
-                    owner_names[gname] = h
-                    link_of_geom[gname] = chain[-1]
+                self._add_link_geoms(b, h, lspec, chain, offset, k, s, owner_names, link_of_geom)
             bodies.append(b)
+
+    def _add_link_body(self, spec, parent_body, h, lspec, chain, req, locked, k: float):
+        """The body of one link below the root: its joint chain's locked joints folded into the
+        body frame (constant rotations), the others hinges; the reference's spring actuator."""
+        q = req["q"]
+        origin = np.asarray(agent_mod.JOINTS[chain[0]].origin, float) * k
+        M = np.eye(3)
+        hinges = []  # [joint index, axis]
+        for j in chain:
+            js = agent_mod.JOINTS[j]
+            if js.kind != "revolute":
+                continue
+            if j in locked:
+                C = _axis_rot(js.axis, float(q[j]))
+                M = M @ C
+                hinges = [[jj, C.T @ ax] for jj, ax in hinges]
+            else:
+                hinges.append([j, np.asarray(js.axis, float)])
+        b = parent_body.add_body(name=f"a{h}_{lspec.name}", pos=origin.tolist(), quat=_quat_wxyz(M).tolist())
+        for j, ax in hinges:
+            js = agent_mod.JOINTS[j]
+            jt = b.add_joint(name=f"a{h}_{js.name}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[float(x) for x in ax])
+            jt.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            jt.range = [js.lower, js.upper]
+            _set_damping(jt, float(js.damping))
+            if self.joint_friction:
+                jt.frictionloss = float(js.friction)
+            if req["motors"] == "reference" and j == agent_mod.SPRUNG_JOINT:
+                act = spec.add_actuator(name=f"a{h}_spring_{js.name}", target=jt.name,
+                                        trntype=mujoco.mjtTrn.mjTRN_JOINT)
+                act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+                act.gainprm = [SPRING_KP] + [0.0] * 9
+                act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+                act.biasprm = [0.0, -SPRING_KP, -SPRING_KV] + [0.0] * 7
+                act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                act.forcerange = [-SPRING_FORCE_NM, SPRING_FORCE_NM]
+                act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        return b
+
+    def _add_link_geoms(self, b, h, lspec, chain, offset, k: float, s, owner_names, link_of_geom) -> None:
+        """A link's collision shapes: its sphere, or its capsule as ``capsule_segments`` pieces."""
+        r = lspec.radius * k
+        if lspec.shape == "sphere":
+            shapes = [dict(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], pos=offset.tolist())]
+        else:
+            # A capsule is the union of n equal, overlapping capsules along its axis.
+            n = self.capsule_segments.get(chain[-1], 1)
+            L = lspec.length * k
+            shapes = []
+            for i in range(n):
+                y0 = offset[1] - 0.5 * L + i * L / n
+                shapes.append(dict(type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[r, 0.5 * L / n, 0],
+                                   fromto=[offset[0], y0, offset[2], offset[0], y0 + L / n, offset[2]]))
+        for i, shape in enumerate(shapes):
+            gname = f"a{h}_{lspec.name}_geom{i}"
+            g = b.add_geom(name=gname, **shape)
+            g.contype, g.conaffinity = _AGENT_BITS
+            g.condim = 3
+            g.priority = 0
+            if self.contact_margin_m > 0:
+                g.margin = g.gap = self.contact_margin_m
+            g.friction = [float(s.lateral_friction), 0.005, 0.0001]
+            g.solref = [CONTACT_TIMECONST_S, restitution_to_dampratio(s.restitution)]
+            g.mass = 0.0
+            owner_names[gname] = h
+            link_of_geom[gname] = chain[-1]
 
     def _agent_layout(self, model, h, req, agent_link):
         q0 = req["q"].copy()
