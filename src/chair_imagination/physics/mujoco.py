@@ -603,25 +603,7 @@ class MujocoWorld(World):
         # so a model compiled for one trial would otherwise differ in the last bits from one
         # compiled for another, and a cached model would make results depend on which trial ran
         # first (measured: workers=1 vs 2 gave different trials).
-        o = self._opts
-        spec = mujoco.MjSpec()
-        spec.modelname = "chair_imagination"
-        opt = spec.option
-        opt.timestep = o["time_step_s"]
-        opt.gravity = list(o["gravity"])
-        opt.iterations = max(1, o["iterations"])
-        opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-        if self.elliptic_cone:
-            opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-            opt.impratio = IMPRATIO
-        else:
-            opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
-        opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
-        _multiccd_options(opt)
-        spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-        spec.compiler.autolimits = True
-        spec.compiler.degree = False  # joint ranges in radians
-
+        spec = self._new_spec()
         agent_friction = [float(r["agent"].settings.lateral_friction) for r in self._agents.values()]
         mu_agent = agent_friction[-1] if agent_friction else 1.0
         agent_restitution = ([float(r["agent"].settings.restitution) for r in self._agents.values()] or [0.0])[-1]
@@ -658,8 +640,33 @@ class MujocoWorld(World):
             p.solref = [CONTACT_TIMECONST_S, zeta]
 
         model = spec.compile()
+        layout, owner = self._index(model, layout, owner_names, link_of_geom, ground_name)
+        return model, layout, owner
 
-        # Index tables.
+    def _new_spec(self):
+        """An empty model with this world's options (solver, cone, integrator, time step)."""
+        o = self._opts
+        spec = mujoco.MjSpec()
+        spec.modelname = "chair_imagination"
+        opt = spec.option
+        opt.timestep = o["time_step_s"]
+        opt.gravity = list(o["gravity"])
+        opt.iterations = max(1, o["iterations"])
+        opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+        if self.elliptic_cone:
+            opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+            opt.impratio = IMPRATIO
+        else:
+            opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+        opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        _multiccd_options(opt)
+        spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+        spec.compiler.autolimits = True
+        spec.compiler.degree = False  # joint ranges in radians
+        return spec
+
+    def _index(self, model, layout, owner_names, link_of_geom, ground_name):
+        """Where each handle's state and geoms live in the compiled model: (layout, geom owners)."""
         owner = np.full(model.ngeom, -1, np.int64)
         agent_link = np.full(model.ngeom, -1, np.int64)
         for name, h in owner_names.items():
@@ -678,7 +685,7 @@ class MujocoWorld(World):
             layout.objects[h] = rec
         for h, req in self._agents.items():
             layout.agents[h] = self._agent_layout(model, h, req, agent_link)
-        return model, layout, owner
+        return layout, owner
 
     def _build_object(self, spec, h, req, mu_agent, agent_restitution, owner_names, pairs, ground_name,
                       mu_ground):
