@@ -135,6 +135,33 @@ def _frame_chair(
         x, y = corners[name]
         parts.append(_leg(x, y, 0.0, leg_top, leg_size, round_legs))
 
+    parts += _seat_parts(rng, seat, width_m, depth_m, seat_t, seat_top_m, x_leg, y_leg)
+    if stretcher_z_m is None:
+        stretcher_z_m = [_u(rng, 0.10, 0.25)] if _coin(rng) or seat == "none" else []
+    parts += _leg_braces(rng, legs, corners, stretcher_z_m, leg_size, round_legs, footrest)
+
+    post_size = leg_size * _u(rng, 0.7, 1.0)
+    parts += _backrest_parts(
+        rng,
+        width_m=2.0 * x_leg + leg_size,
+        y_pivot_m=y_leg + leg_size / 2.0,
+        z_pivot_m=seat_top_m,
+        z_bottom_m=seat_bottom - 0.02,
+        rise_m=rise_m,
+        tilt_rad=tilt_rad,
+        post_size_m=post_size,
+        round_posts=round_legs,
+    )
+
+    if arms:
+        parts += _frame_arms(rng, width_m, depth_m, seat_top_m, seat_bottom, tilt_rad, post_size, round_legs)
+    return parts, seat_top_m
+
+
+def _seat_parts(rng, seat: str, width_m, depth_m, seat_t, seat_top_m, x_leg, y_leg) -> list[trimesh.Trimesh]:
+    """A frame chair's seat: a panel (with an apron, 60 %), a perimeter of rails, or nothing."""
+    parts = []
+    seat_bottom = seat_top_m - seat_t
     if seat == "panel":
         parts.append(_box((width_m, depth_m, seat_t), (0.0, 0.0, seat_top_m - seat_t / 2.0)))
         if _coin(rng, 0.6):
@@ -154,9 +181,13 @@ def _frame_chair(
         parts.append(_box((width_m, rail_w, rail_h), (0.0, depth_m / 2 - rail_w / 2, z)))
         parts.append(_box((rail_w, depth_m, rail_h), (-width_m / 2 + rail_w / 2, 0.0, z)))
         parts.append(_box((rail_w, depth_m, rail_h), (width_m / 2 - rail_w / 2, 0.0, z)))
+    return parts
 
-    if stretcher_z_m is None:
-        stretcher_z_m = [_u(rng, 0.10, 0.25)] if _coin(rng) or seat == "none" else []
+
+def _leg_braces(rng, legs, corners: dict, stretcher_z_m, leg_size, round_legs, footrest: bool) -> list[trimesh.Trimesh]:
+    """Stretchers between neighbouring legs at the heights ``stretcher_z_m``, and a footrest
+    (a ring or four bars) for bar chairs."""
+    parts = []
     stretcher_size = leg_size * 0.6
     pairs = [("fl", "rl"), ("fr", "rr"), ("rl", "rr"), ("fl", "fr")]
     for z in stretcher_z_m:
@@ -164,9 +195,9 @@ def _frame_chair(
             if a in legs and b in legs:
                 (xa, ya), (xb, yb) = corners[a], corners[b]
                 parts.append(_rod((xa, ya, z), (xb, yb, z), stretcher_size, round_legs))
-
     if footrest:
         z_foot = _u(rng, 0.25, 0.35)
+        x_leg, y_leg = corners["rr"]
         if _coin(rng):
             # A ring through all four leg centres.
             parts.append(_ring((0.0, 0.0, z_foot), float(np.hypot(x_leg, y_leg)), _u(rng, 0.008, 0.012)))
@@ -175,34 +206,25 @@ def _frame_chair(
             for a, b in pairs:
                 (xa, ya), (xb, yb) = corners[a], corners[b]
                 parts.append(_cylinder((xa, ya, z_foot), (xb, yb, z_foot), bar_d / 2.0))
+    return parts
 
-    post_size = leg_size * _u(rng, 0.7, 1.0)
-    parts += _backrest_parts(
-        rng,
-        width_m=2.0 * x_leg + leg_size,
-        y_pivot_m=y_leg + leg_size / 2.0,
-        z_pivot_m=seat_top_m,
-        z_bottom_m=seat_bottom - 0.02,
-        rise_m=rise_m,
-        tilt_rad=tilt_rad,
-        post_size_m=post_size,
-        round_posts=round_legs,
-    )
 
-    if arms:
-        arm_z = seat_top_m + _u(rng, 0.18, 0.26)
-        arm_w = _u(rng, 0.04, 0.07)
-        arm_t = _u(rng, 0.02, 0.03)
-        y_post = -depth_m / 2.0 + _u(rng, 0.03, 0.07)
-        # The rail runs back until it meets the (tilted) back posts.
-        y_rail_back = depth_m / 2.0 + (arm_z - seat_top_m) * np.tan(tilt_rad)
-        y_rail_front = y_post - 0.04
-        for sx in (-1.0, 1.0):
-            x = sx * (width_m / 2.0 - arm_w / 2.0)
-            parts.append(_leg(x, y_post, seat_bottom, arm_z, post_size, round_legs))
-            parts.append(_box((arm_w, y_rail_back - y_rail_front, arm_t),
-                              (x, (y_rail_back + y_rail_front) / 2.0, arm_z)))
-    return parts, seat_top_m
+def _frame_arms(rng, width_m, depth_m, seat_top_m, seat_bottom, tilt_rad, post_size, round_legs) -> list[trimesh.Trimesh]:
+    """Two armrests: a front post and a rail back to the (tilted) back posts, each side."""
+    parts = []
+    arm_z = seat_top_m + _u(rng, 0.18, 0.26)
+    arm_w = _u(rng, 0.04, 0.07)
+    arm_t = _u(rng, 0.02, 0.03)
+    y_post = -depth_m / 2.0 + _u(rng, 0.03, 0.07)
+    # The rail runs back until it meets the (tilted) back posts.
+    y_rail_back = depth_m / 2.0 + (arm_z - seat_top_m) * np.tan(tilt_rad)
+    y_rail_front = y_post - 0.04
+    for sx in (-1.0, 1.0):
+        x = sx * (width_m / 2.0 - arm_w / 2.0)
+        parts.append(_leg(x, y_post, seat_bottom, arm_z, post_size, round_legs))
+        parts.append(_box((arm_w, y_rail_back - y_rail_front, arm_t),
+                          (x, (y_rail_back + y_rail_front) / 2.0, arm_z)))
+    return parts
 
 
 def _upholstered(
