@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["POSE_TOLERANCE", "SEAT_KINDS", "pose_correct", "pose_error_deg", "wilson_interval", "compute_metrics",
-           "seat_kind_metrics"]
+           "pose_metrics", "category_metrics", "seat_kind_metrics"]
 
 #: The verdict's ``seat_kind`` values, in the order of the confusion matrix.
 SEAT_KINDS = ("back", "backless", "none")
@@ -107,7 +107,36 @@ def compute_metrics(rows: list[dict]) -> dict:
     else:
         out["average_precision"] = None
 
-    # Functional pose, the paper's way (only rows whose ground-truth up vector is known count).
+    out["pose"] = pose_metrics(rows, y_true, y_pred)
+    tp, fp, fn = (out["pose"][k] for k in ("true_positives", "false_positives", "false_negatives"))
+    n_right = int((y_true == y_pred).sum())
+    out["intervals"] = {"confidence": 0.95, "method": "wilson",
+                        "accuracy": wilson_interval(n_right, n),
+                        "precision": wilson_interval(tp_c, tp_c + fp_c),
+                        "recall": wilson_interval(tp_c, tp_c + fn_c),
+                        "pose_precision": wilson_interval(tp, tp + fp),
+                        "pose_recall": wilson_interval(tp, tp + fn)}
+
+    out["by_category"] = category_metrics(rows, y_true, y_pred)
+    out["misclassified"] = [{"file": r["file"], "label": r["label"], "category": r.get("category"),
+                             "is_chair": bool(pr), "sitting_quality": s, "error": r.get("error")}
+                            for r, t, pr, s in zip(rows, y_true, y_pred, score) if t != pr]
+
+    kinds = seat_kind_metrics(rows)
+    if kinds is not None:
+        out["seat_kind"] = kinds
+
+    times = np.array([float((r.get("timings_s") or {}).get("total", math.nan)) for r in rows])
+    times = times[np.isfinite(times)]
+    if len(times):
+        out["time_s"] = {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
+                         "mean": float(times.mean()), "max": float(times.max()), "sum": float(times.sum())}
+    return out
+
+
+def pose_metrics(rows: list[dict], y_true: np.ndarray, y_pred: np.ndarray) -> dict:
+    """Functional pose the paper's way (rows whose ground-truth up vector is known count), and
+    on its own over the chairs called chair (see module docstring)."""
     tp = fp = fn = 0
     wrong_pose = []
     for r, t, pr in zip(rows, y_true, y_pred):
@@ -129,7 +158,7 @@ def compute_metrics(rows: list[dict]) -> dict:
     right = sum(pose_correct(up, truth) for up, truth in called)
     # A chair called chair without a pose (none in a verdict) counts as 180° off.
     errors = [e if e is not None else 180.0 for e in (pose_error_deg(up, truth) for up, truth in called)]
-    out["pose"] = {"true_positives": tp, "false_positives": fp, "false_negatives": fn,
+    return {"true_positives": tp, "false_positives": fp, "false_negatives": fn,
                    "precision": tp / (tp + fp) if tp + fp else None,
                    "recall": tp / (tp + fn) if tp + fn else None,
                    "wrong_pose": wrong_pose,
@@ -138,14 +167,10 @@ def compute_metrics(rows: list[dict]) -> dict:
                        "interval": wilson_interval(right, len(called)),
                        "median_error_deg": float(np.median(errors)) if errors else None,
                        "max_error_deg": float(np.max(errors)) if errors else None}}
-    n_right = int((y_true == y_pred).sum())
-    out["intervals"] = {"confidence": 0.95, "method": "wilson",
-                        "accuracy": wilson_interval(n_right, n),
-                        "precision": wilson_interval(tp_c, tp_c + fp_c),
-                        "recall": wilson_interval(tp_c, tp_c + fn_c),
-                        "pose_precision": wilson_interval(tp, tp + fp),
-                        "pose_recall": wilson_interval(tp, tp + fn)}
 
+
+def category_metrics(rows: list[dict], y_true: np.ndarray, y_pred: np.ndarray) -> dict:
+    """Per category: n, right, called chair, chairs, label ("mixed" when it holds both), accuracy."""
     by_cat: dict = defaultdict(lambda: {"n": 0, "correct": 0, "called_chair": 0, "n_chairs": 0, "label": None})
     for r, t, pr in zip(rows, y_true, y_pred):
         c = by_cat[r.get("category") or "?"]
@@ -155,21 +180,7 @@ def compute_metrics(rows: list[dict]) -> dict:
         c["n_chairs"] += int(t)
         # "mixed": a category holding both labels (its n_chairs says how many are chairs).
         c["label"] = r["label"] if c["label"] in (None, r["label"]) else "mixed"
-    out["by_category"] = {k: {**v, "accuracy": v["correct"] / v["n"]} for k, v in sorted(by_cat.items())}
-    out["misclassified"] = [{"file": r["file"], "label": r["label"], "category": r.get("category"),
-                             "is_chair": bool(pr), "sitting_quality": s, "error": r.get("error")}
-                            for r, t, pr, s in zip(rows, y_true, y_pred, score) if t != pr]
-
-    kinds = seat_kind_metrics(rows)
-    if kinds is not None:
-        out["seat_kind"] = kinds
-
-    times = np.array([float((r.get("timings_s") or {}).get("total", math.nan)) for r in rows])
-    times = times[np.isfinite(times)]
-    if len(times):
-        out["time_s"] = {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
-                         "mean": float(times.mean()), "max": float(times.max()), "sum": float(times.sum())}
-    return out
+    return {k: {**v, "accuracy": v["correct"] / v["n"]} for k, v in sorted(by_cat.items())}
 
 
 def seat_kind_metrics(rows: list[dict]) -> dict | None:
