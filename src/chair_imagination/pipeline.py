@@ -15,7 +15,7 @@ import trimesh
 from . import affordance
 from ._version import __version__
 from .agent import build_agent
-from .io import InputError, as_single_mesh, load_mesh, validate_mesh
+from .io import UNITS_M, InputError, as_single_mesh, load_mesh, validate_mesh
 from .physics import make_world
 from .preprocess import prepare
 from .settings import DEFAULT_PRESET, Settings
@@ -193,8 +193,6 @@ def _input_mesh(mesh_or_path: MeshInput, units: str, scale: float, name: str | N
     else:  # flattened as a scene file is: every node's transform applied, only triangles kept
         mesh = as_single_mesh(mesh_or_path, label, "scene")
     if units != "m" or scale != 1.0:
-        from .io import UNITS_M
-
         mesh.apply_scale(UNITS_M[units] * scale)
     validate_mesh(mesh, label)
     return label, mesh

@@ -12,11 +12,12 @@ sitting's yaw: a sitter there faces +x) and in the input mesh's frame (metres, f
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import support
+from .sitting import _TOP_SLACK_M, TrialSpec, score_trials, top_height_m, yaw_of
 
 __all__ = ["Seat", "cluster_sittings", "seat_mask", "run_extent", "find_seats", "probe_origins", "seat_record"]
 
@@ -147,8 +148,6 @@ def find_seats(points_m: np.ndarray, facings_xy: np.ndarray, heights_m: np.ndarr
 def _share_widths(seats: list[Seat], spans: list[tuple[float, float]], tolerance_m: float) -> list[Seat]:
     """Seats side by side on one surface share it: each gets its run across (``spans``: how far
     the surface reaches to its right and left) over the number of seats on that run."""
-    from dataclasses import replace
-
     out = []
     for s, (right, left) in zip(seats, spans):
         f = np.asarray(s.facing_xy)
@@ -225,8 +224,6 @@ def imagine_seats(obj, pose, outcome, agent, settings, runner) -> tuple[list[Sea
     probes : list of (SittingTrial, TrialScore)
         The probe trials run.
     """
-    from .sitting import TrialSpec, score_trials
-
     st = settings.seats
     width = agent.shoulder_width_m
     best = outcome.trials[outcome.best_trial]
@@ -296,8 +293,6 @@ def imagine_seat_kind(obj, poses, agent, settings, runner) -> tuple[list[Seat], 
     trials : list of SittingTrial
         Every perch trial run.
     """
-    from .sitting import _TOP_SLACK_M, TrialSpec, top_height_m, yaw_of
-
     st, a, s = settings.seats, settings.affordance, settings.sitting
     lo, hi = a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M
     yaw_idx = sorted({int(round(i * s.yaw_count / st.perch_yaws)) % s.yaw_count for i in range(st.perch_yaws)})

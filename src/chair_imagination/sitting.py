@@ -13,6 +13,7 @@ This module runs trials and returns raw records (:class:`SittingTrial`); scoring
 from __future__ import annotations
 
 import math
+import weakref
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
@@ -259,8 +260,6 @@ _SURFACES: dict = {}
 
 def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float, s: SittingSettings):
     """(TopSurface, seat depth map) of a pose, cached per object (checked by identity)."""
-    import weakref
-
     entry = _SURFACES.get(id(obj))
     if entry is None or entry[0]() is not obj:
         _SURFACES.clear()  # one object at a time per process: drop the previous one

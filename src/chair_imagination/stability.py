@@ -18,6 +18,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from scipy.spatial.transform import Rotation
 
 from .settings import StabilitySettings
@@ -334,7 +335,6 @@ def resting_orientations(obj, n: int) -> list[tuple[np.ndarray, float]]:
     """
     if n <= 0:
         return []
-    import trimesh
 
     hull = trimesh.convex.convex_hull(obj.hull_points_obb())
     transforms, probs = trimesh.poses.compute_stable_poses(hull, center_mass=obj.com_obb_m, sigma=0.0,

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .stability import R_from_euler
+
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
            "to_pose_frame", "seat_depth_map", "bridged", "lookup"]
 
@@ -229,8 +231,6 @@ def pose_triangles(obj, R0: np.ndarray, com_height_m: float) -> np.ndarray:
 
 def pose_surface(obj, pose, cell_m: float = 0.02) -> TopSurface:
     """Top surface of ``obj`` in a stable pose (yaw removed), in the pose frame."""
-    from .stability import R_from_euler
-
     roll, pitch = pose.roll_pitch
     return top_surface(pose_triangles(obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m), cell_m)
 
@@ -239,8 +239,6 @@ def to_pose_frame(points_world: np.ndarray, obj, R_world_obb: np.ndarray, com_wo
                   pose) -> np.ndarray:
     """Points given in a trial's world frame, with the object at (R_world_obb, COM), expressed in
     the pose frame of ``pose``: follows the object if it moved or turned during the trial."""
-    from .stability import R_from_euler
-
     p = np.asarray(points_world, float).reshape(-1, 3)
     p_obb = (p - np.asarray(com_world_m)) @ np.asarray(R_world_obb) + obj.com_obb_m
     roll, pitch = pose.roll_pitch

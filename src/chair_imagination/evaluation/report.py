@@ -12,13 +12,14 @@ import math
 import os
 import posixpath
 from pathlib import Path
-from typing import TYPE_CHECKING
 from urllib.parse import quote
 
-from .._proc import atomic_write_text, safe_id, to_jsonable
+import numpy as np
 
-if TYPE_CHECKING:
-    from ..settings import Settings
+from .._proc import atomic_write_text, safe_id, to_jsonable
+from ..affordance import decide, explain
+from ..settings import Settings
+from .metrics import pose_error_deg
 
 __all__ = ["write_plots", "write_report", "summary_text"]
 
@@ -95,9 +96,7 @@ _CATEGORY_COLOUR = {"chair": "tab:green", "mixed": "tab:orange", "non_chair": "t
 
 def _sn_scatter(plt, rows: list[dict], settings, path: Path) -> Path | None:
     """N (x) and S (y, symlog) of every object with a verdict, over the rule's chair region."""
-    import numpy as np
 
-    from ..affordance import decide
 
     pts = [(int(r.get("correct_sittings") or 0), float(r.get("sitting_quality") or 0.0), r.get("label"),
             bool(r.get("is_chair"))) for r in rows if not r.get("error")]
@@ -351,7 +350,6 @@ def _rule_section(settings) -> str:
     """The decision rule written out with the run's thresholds."""
     if settings is None:
         return ""
-    from ..affordance import explain
 
     items = "".join(f"<li>{html.escape(x)}</li>" for x in explain(settings.affordance, settings.decision))
     return (f"<h2>How an object is called chair</h2><ol class='rule'>{items}</ol>"
@@ -362,7 +360,6 @@ def _rule_section(settings) -> str:
 
 def _run_settings(rows: list[dict], out_dir: Path):
     """The run's Settings: from run.json, else from a result line (None if neither holds them)."""
-    from ..settings import Settings
 
     candidates = []
     try:
@@ -441,7 +438,6 @@ def _hull_fill(r: dict):
 
 def _pose_error(r: dict):
     """Degrees between the predicted and the true up vector, for an object with both."""
-    from .metrics import pose_error_deg
 
     if r.get("error"):
         return None

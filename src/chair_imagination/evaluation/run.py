@@ -23,8 +23,10 @@ that object.
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 import os
+import sys
 import time
 import traceback
 from pathlib import Path
@@ -142,7 +144,6 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
     ``metrics.json`` gets a ``run`` entry (dataset, times, preset, seed, workers, versions),
     updated by ``run_info`` (e.g. a benchmark's environment check).
     """
-    import datetime as dt
 
     started = dt.datetime.now(dt.timezone.utc)
     t0 = time.perf_counter()
@@ -219,8 +220,6 @@ def evaluate(dataset: str | os.PathLike, out_dir: str | os.PathLike, settings: S
 def _run_meta(dataset, out: Path, s: Settings, ex, workers: int, timeout_s: float, started, wall_s: float,
               n_run: int, n_resumed: int) -> dict:
     """What the report and a reader of metrics.json need to know about how the run was made."""
-    import datetime as dt
-    import sys
 
     from ..pipeline import versions
 
@@ -303,7 +302,6 @@ class _progress:
     """A rich progress bar on stderr (silent when stderr is not a terminal)."""
 
     def __init__(self, total: int, done: int):
-        import sys
 
         from rich.console import Console
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn

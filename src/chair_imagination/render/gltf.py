@@ -14,6 +14,7 @@ import numpy as np
 import trimesh
 
 from .. import agent as agent_mod
+from ..sitting import TrialSpec, trial_placement
 from .replay import choose_trial, record_trial
 from .scene import _AGENT_HEAD_RGBA, _AGENT_RGBA, _AGENT_THIGH_RGBA, _OBJECT_RGBA, SEAT_RGBA, seat_marker
 
@@ -82,8 +83,6 @@ def imagined_scene(im: "Imagination") -> trimesh.Scene:
         last = rec.frames[-1]
         com, R = last.object_com_m, last.R_world_obb
     elif im.poses:
-        from ..sitting import TrialSpec, trial_placement
-
         R, com, _ = trial_placement(obj, im.poses[0], TrialSpec(0, 0, 0), im.settings.sitting)
     else:
         raise ValueError(f"{v.file}: no stable pose: nothing to stand on the floor")
