@@ -132,6 +132,10 @@ SOUP_LEVELS: dict[str, Soup | None] = {
 SOUP_LEVEL_NAMES: tuple[str, ...] = tuple(SOUP_LEVELS)
 
 
+#: Coordinates that agree to this (m) lie on the same side of the envelope.
+_TOL_M = 1e-6
+
+
 def _soup_params(level: str | Soup | None) -> Soup | None:
     if level is None or isinstance(level, Soup):
         return level
@@ -220,7 +224,7 @@ def _anchored_scale(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, env_lo: np.nd
     sides of an axis is not shrunk along it.
     """
     out = v.copy()
-    tol = 1e-6
+    tol = _TOL_M
     for axis in range(3):
         extent = hi[axis] - lo[axis]
         g = amount_m[axis]
@@ -518,9 +522,27 @@ def soupify(
     scale = float(min(1.0, np.max(env_hi - env_lo) / 0.5))
     hulls = [_halfspaces(p) for p in parts]
     eps_m = np.array([0.001, 0.005, 0.010, 0.015]) * scale
-    tol = 1e-6
 
-    # 1. Face groups; which may go.
+    env = (env_lo, env_hi)
+    groups, quads, unders = _face_groups(parts, hulls, boxes, env, eps_m, params, rng)
+    moved = _open_gaps(parts, boxes, env, scale, params, rng)
+    v, f, piece, part_of = _pieces(parts, groups, moved, scale, params, rng)
+    v_parts, f_parts, p_parts, n_pieces = _duplicate_shells(v, f, piece, part_of, boxes, env, scale, params, rng)
+    # 5. Additions; loose parts sit at random surface points, stuck in or sticking out.
+    anchors = v[rng.integers(len(v), size=params.loose_n)]
+    for av, af in _soup_additions(quads, unders, anchors, params, rng, scale, env_lo, env_hi):
+        f_parts.append(af + sum(len(x) for x in v_parts))
+        v_parts.append(av)
+        p_parts.append(np.full(len(af), n_pieces))
+        n_pieces += 1
+    return _shuffled(np.vstack(v_parts), np.vstack(f_parts), np.concatenate(p_parts), n_pieces, rng)
+
+
+def _face_groups(parts, hulls, boxes, env, eps_m, params, rng):
+    """Step 1: each part's face groups, less those that may go (covered by another part or
+    facing down); the quads (and those underneath) where buttons and trims may go."""
+    env_lo, env_hi = env
+    tol = _TOL_M
     groups: list[tuple[int, np.ndarray]] = []
     quads: list[tuple] = []
     unders: list[tuple] = []
@@ -558,7 +580,13 @@ def soupify(
             kept = patches
         groups += [(i, p) for p in kept]
 
-    # 2. Gaps: shrink and shift some parts (vertices only; topology unchanged).
+    return groups, quads, unders
+
+
+def _open_gaps(parts, boxes, env, scale, params, rng) -> list[np.ndarray]:
+    """Step 2, gaps: shrink and shift some parts (vertices only; topology unchanged)."""
+    env_lo, env_hi = env
+    tol = _TOL_M
     moved = []
     for i, part in enumerate(parts):
         v = part.vertices.view(np.ndarray).copy()
@@ -574,8 +602,12 @@ def soupify(
                     v[:, axis] += step
         moved.append(v)
 
-    # 3. Pieces (one per face group), subdivided, tiled and cracked, as flat arrays:
-    #    vertices v, faces f, and for each face its piece; no vertex is shared by two pieces.
+    return moved
+
+
+def _pieces(parts, groups, moved, scale, params, rng):
+    """Step 3: one piece per face group, subdivided, tiled and cracked, as flat arrays: vertices
+    v, faces f, each face's piece, each piece's part; no vertex is shared by two pieces."""
     vs, fs, pid, weights = [], [], [], []
     offset = 0
     for k, (i, patch) in enumerate(groups):
@@ -613,14 +645,22 @@ def soupify(
     vertex_piece[f.reshape(-1)] = np.repeat(piece, 3)
     depth = rng.uniform(*params.crack_m, size=n_pieces) * scale
     v = v - depth[vertex_piece][:, None] * _vertex_normals(v, f)
+    return v, f, piece, part_of
 
-    # 4. Duplicated shells: every piece of some parts, once more (at least one part, and at
-    #    least one copy exactly in place, when the level duplicates at all).
+
+def _duplicate_shells(v, f, piece, part_of, boxes, env, scale, params, rng):
+    """Step 4: every piece of some parts once more (at least one part, and at least one copy
+    exactly in place, when the level duplicates at all).  Returns the lists of vertex, face and
+    piece arrays so far and the number of pieces."""
+    env_lo, env_hi = env
+    tol = _TOL_M
+    n_pieces = len(part_of)
+    n_parts = len(boxes)
     v_parts, f_parts, p_parts = [v], [f], [piece]
-    duplicate = rng.random(len(parts)) < params.duplicate_p
-    in_place = rng.random(len(parts)) < params.duplicate_zero_p
+    duplicate = rng.random(n_parts) < params.duplicate_p
+    in_place = rng.random(n_parts) < params.duplicate_zero_p
     if params.duplicate_p > 0 and not duplicate.any():
-        duplicate[rng.integers(len(parts))] = True
+        duplicate[rng.integers(n_parts)] = True
     if params.duplicate_zero_p > 0 and not (duplicate & in_place).any():
         in_place[rng.choice(np.flatnonzero(duplicate))] = True
     for i in np.flatnonzero(duplicate):
@@ -645,18 +685,11 @@ def soupify(
         p_parts.append(n_pieces + copy_piece.reshape(-1))
         n_pieces += len(pieces_i)
 
-    # 5. Additions; loose parts sit at random surface points, stuck in or sticking out.
-    anchors = v[rng.integers(len(v), size=params.loose_n)]
-    for av, af in _soup_additions(quads, unders, anchors, params, rng, scale, env_lo, env_hi):
-        f_parts.append(af + sum(len(x) for x in v_parts))
-        v_parts.append(av)
-        p_parts.append(np.full(len(af), n_pieces))
-        n_pieces += 1
-    v = np.vstack(v_parts)
-    f = np.vstack(f_parts)
-    piece = np.concatenate(p_parts)
+    return v_parts, f_parts, p_parts, n_pieces
 
-    # Exporters write pieces in no meaningful order: shuffle them, vertices with them.
+
+def _shuffled(v, f, piece, n_pieces, rng) -> trimesh.Trimesh:
+    """Exporters write pieces in no meaningful order: shuffle them, vertices with them."""
     rank = rng.permutation(n_pieces)[piece]
     faces_order = np.argsort(rank, kind="stable")
     f = f[faces_order]
