@@ -335,10 +335,12 @@ def resting_orientations(obj, n: int) -> list[tuple[np.ndarray, float]]:
     """
     if n <= 0:
         return []
-
     hull = trimesh.convex.convex_hull(obj.hull_points_obb())
-    transforms, probs = trimesh.poses.compute_stable_poses(hull, center_mass=obj.com_obb_m, sigma=0.0,
-                                                           n_samples=1, threshold=0.0)
+    with warnings.catch_warnings():
+        # Sliver faces of the hull give 0/0 in trimesh's basin areas; their poses get weight 0.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        transforms, probs = trimesh.poses.compute_stable_poses(hull, center_mass=obj.com_obb_m, sigma=0.0,
+                                                               n_samples=1, threshold=0.0)
     out = []
     for T in list(transforms)[:n]:
         T = np.asarray(T, float)
