@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from ... import agent as agent_mod
-from .. import Contacts, World
+from ..world import Contacts, World
 from .model import (_SCORED_AXES, _SCORED_ROWS, _agent_key, _axis_rot, _quat_wxyz, _quats_to_mats, _ModelBuilder)
 
 __all__ = ["MujocoWorld"]
