@@ -140,3 +140,25 @@ def test_no_trial_still_renders_the_object(table, tmp_path):
     files = R.render_imagination(im, tmp_path / "none", quick)
     assert [f.name for f in files] == ["functional_pose.png", "stable_poses.png"]
     assert _wood_fraction(_view(files[0])[1]) > 0.005
+
+
+def test_rerun_keeps_a_trials_drop_origin(chair):
+    # A trial dropped off the OBB centre (the support origin, a seat probe) is re-run from where
+    # it was dropped, not from the centre: the recorded re-run matches it bitwise.
+    from chair_imagination.sitting import run_trial, trial_world
+
+    k = chair.verdict.candidate_pose_index
+    o = chair.outcomes[k]
+    spec = dataclasses.replace(o.trials[o.best_trial].spec, origin_xy=(0.05, -0.03))
+    world = trial_world(chair.settings)
+    try:
+        moved = run_trial(world, chair.obj, chair.poses[k], chair.agent, spec, chair.settings)
+    finally:
+        world.close()
+    trials = list(o.trials)
+    trials[o.best_trial] = moved
+    outcomes = list(chair.outcomes)
+    outcomes[k] = dataclasses.replace(o, trials=tuple(trials))
+    rec = R.record_trial(dataclasses.replace(chair, outcomes=outcomes), k, o.best_trial)
+    assert rec.reproduced and rec.trial.spec.origin_xy == (0.05, -0.03)
+    assert np.array_equal(rec.trial.base_position_m, moved.base_position_m)
