@@ -22,7 +22,7 @@ from .settings import DEFAULT_PRESET, Settings
 from .seats import imagine_seat_kind, imagine_seats, seat_record
 from .sitting import TrialRunner, imagine_functional_poses
 from .stability import R_from_euler, imagine_stable_poses
-from .verdict import StablePoseReport, Verdict, pose_in_mesh_frame
+from .verdict import Pose, StablePoseReport, Verdict, pose_in_mesh_frame
 
 __all__ = ["imagine", "versions", "Imagination", "export_upright", "UPRIGHT_SUFFIXES"]
 
@@ -224,9 +224,9 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, decision: _
     reports = []
     for p, o in zip(poses, outcomes):
         ps = o.score
+        in_mesh = pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj)
         reports.append(StablePoseReport(
-            rotation_world_from_mesh=pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj).rotation_world_from_mesh,
-            up_in_mesh_frame=pose_in_mesh_frame(p.R_world_obb, p.com_height_m, obj).up_in_mesh_frame,
+            rotation_world_from_mesh=in_mesh.rotation_world_from_mesh, up_in_mesh_frame=in_mesh.up_in_mesh_frame,
             com_height_m=round(p.com_height_m, 6), top_height_m=round(o.top_height_m, 6), n_drops=p.n_drops,
             status=o.status, correct_sittings=ps.N if ps else (0 if o.status.startswith("skipped") else None),
             n_trials=ps.n_trials if ps else 0,
@@ -237,6 +237,7 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, decision: _
 
     best_trial = None
     functional = None
+    seat_pose, seat_yaw = None, 0.0  # the world frame the seats are given in
     if cand is not None:
         o = outcomes[cand]
         t = o.trials[o.best_trial]
@@ -245,16 +246,12 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, decision: _
                       "position_index": t.spec.position_index, "J": sc.J, "L": sc.L, "H_m": sc.H_m,
                       "contacts": dict(zip(affordance.CONTACT_LINKS, sc.contacts)), "steps": t.steps,
                       "end": t.end}
-        if is_chair:
-            roll, pitch = poses[cand].roll_pitch
-            R = R_from_euler(roll, pitch, t.yaw_rad)  # the orientation the agent sat best in
-            functional = pose_in_mesh_frame(R, poses[cand].com_height_m, obj)
-    # The world frame the seats are given in: the functional pose, or a backless seat's perch.
-    seat_pose, seat_yaw = (functional, best_trial["yaw_rad"]) if functional else (None, 0.0)
-    if perch is not None:
+        if is_chair:  # the orientation the agent sat best in
+            functional = _turned(poses[cand], t.yaw_rad, obj)
+            seat_pose, seat_yaw = functional, t.yaw_rad
+    if perch is not None:  # a backless seat: the frame of its best perch
         k, seat_yaw = perch
-        roll, pitch = poses[k].roll_pitch
-        seat_pose = pose_in_mesh_frame(R_from_euler(roll, pitch, seat_yaw), poses[k].com_height_m, obj)
+        seat_pose = _turned(poses[k], seat_yaw, obj)
     seat_records = [seat_record(seat, seat_yaw, seat_pose) for seat in found_seats] if seat_pose else []
     seat_kind = "back" if is_chair else ("backless" if seat_records else "none")
 
@@ -277,6 +274,12 @@ def _verdict(label, obj, poses, drops, agent, outcomes, s: Settings, decision: _
         trials=trials, timings_s={k: round(v, 4) for k, v in timings.items()},
         settings=s.to_dict(), versions=versions(s.engine), seed=s.seed, warnings=warnings,
         sittable=seat_kind != "none", seat_kind=seat_kind, seat_pose=seat_pose, seats=seat_records)
+
+
+def _turned(pose, yaw_rad: float, obj) -> Pose:
+    """The input mesh's pose in the world of a stable pose turned by ``yaw_rad`` about z."""
+    roll, pitch = pose.roll_pitch
+    return pose_in_mesh_frame(R_from_euler(roll, pitch, yaw_rad), pose.com_height_m, obj)
 
 
 def default_example() -> Path:

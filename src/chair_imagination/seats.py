@@ -17,7 +17,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import support
-from .sitting import _TOP_SLACK_M, TrialSpec, score_trials, top_height_m, yaw_of
+from .sitting import _TOP_SLACK_M, TrialSpec, facing_in_pose_frame, pose_seat_depth, score_trials, top_height_m, yaw_of
+from .stability import R_from_euler
 
 __all__ = ["Seat", "cluster_sittings", "seat_mask", "run_extent", "find_seats", "probe_origins", "seat_record"]
 
@@ -58,7 +59,8 @@ def cluster_sittings(points_xy: np.ndarray, rank: np.ndarray, spacing_m: float) 
     from every seat found so far starts a new seat, any other joins the nearest one.  Returns
     labels (n,) int: seat 0 is the best sitting's, then in the order they were found."""
     pts = np.asarray(points_xy, float).reshape(-1, 2)
-    order = sorted(range(len(pts)), key=lambda i: (float(np.asarray(rank, float)[i]), i))
+    rank = np.asarray(rank, float)
+    order = sorted(range(len(pts)), key=lambda i: (float(rank[i]), i))
     centres: list[np.ndarray] = []
     labels = np.zeros(len(pts), int)
     for i in order:
@@ -88,7 +90,7 @@ def run_extent(mask: np.ndarray, surface: support.TopSurface, point_xy, directio
     out = []
     for sign in (-1.0, 1.0):
         t = np.arange(0.0, reach, step)
-        inside = support.lookup(surface, mask.astype(float), p[None, :] + sign * t[:, None] * d[None, :])
+        inside = support.lookup(surface, mask, p[None, :] + sign * t[:, None] * d[None, :])
         off = np.flatnonzero(~(inside > 0.5))
         out.append(0.0 if len(off) and off[0] == 0 else float(t[off[0] - 1] if len(off) else t[-1]))
     return out[0], out[1]
@@ -169,15 +171,15 @@ def probe_origins(origin_xy, yaw_rad: float, seat_point_m, mask: np.ndarray, sur
     either side of a sitting dropped from ``origin_xy`` at object yaw ``yaw_rad`` whose thighs
     rested at ``seat_point_m``, as long as the seat (``mask``) continues there: nearest first,
     alternating sides, at most ``per_side`` each."""
-    # The body faces world +x; in the pose frame (the object turned back by -γ) its side is Rz(-γ)·y.
-    lateral = np.array([np.sin(yaw_rad), np.cos(yaw_rad)])
+    f = facing_in_pose_frame(yaw_rad)
+    lateral = np.array([-f[1], f[0]])  # the body's left side
     o = np.asarray(origin_xy, float)
     p = np.asarray(seat_point_m, float)[:2]
     sides: list[list[tuple[float, float]]] = [[], []]
     for si, sign in enumerate((1.0, -1.0)):
         for k in range(1, per_side + 1):
             shift = sign * k * spacing_m * lateral
-            if not support.lookup(surface, mask.astype(float), (p + shift)[None, :])[0] > 0.5:
+            if not support.lookup(surface, mask, (p + shift)[None, :])[0] > 0.5:
                 break
             sides[si].append((round(float(o[0] + shift[0]), 9), round(float(o[1] + shift[1]), 9)))
     out = []
@@ -190,8 +192,7 @@ def seat_record(seat: Seat, yaw_rad: float, pose) -> dict:
     """A seat as the verdict reports it: point and facing in the world frame of the functional
     pose (the pose frame turned by ``yaw_rad``) and in the mesh frame of ``pose`` (a
     :class:`~chair_imagination.verdict.Pose`: metres, file axes)."""
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
-    Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    Rz = R_from_euler(0.0, 0.0, yaw_rad)
     p_world = Rz @ np.asarray(seat.point_m, float)
     f_world = Rz @ np.array([seat.facing_xy[0], seat.facing_xy[1], 0.0])
     R = np.asarray(pose.rotation_world_from_mesh, float)
@@ -227,7 +228,7 @@ def imagine_seats(obj, pose, outcome, agent, settings, runner) -> tuple[list[Sea
     st = settings.seats
     width = agent.shoulder_width_m
     best = outcome.trials[outcome.best_trial]
-    surface = support.pose_surface(obj, pose, cell_m=settings.sitting.seat_depth_cell_m)
+    surface, _ = pose_seat_depth(obj, pose, best.spec.pose_index, settings)
     bridge = settings.sitting.seat_gap_bridge_m
     probes: list = []
     if st.probes_per_side > 0 and np.isfinite(best.seat_point_m).all():
@@ -271,7 +272,7 @@ def perch_origins(surface: support.TopSurface, lo_m: float, hi_m: float, yaws_ra
     reach = (1.0 - overhang) * agent.thigh_length_m
     out = []
     for g in yaws_rad:
-        f = np.array([np.cos(g), -np.sin(g)])  # the body faces world +x: Rz(-γ)·x in the pose frame
+        f = facing_in_pose_frame(g)
         _, ahead = run_extent(ok, surface, centre, f)
         o = centre + max(0.0, ahead - reach) * f
         out.append((round(float(o[0]), 9), round(float(o[1]), 9)))
@@ -303,8 +304,8 @@ def imagine_seat_kind(obj, poses, agent, settings, runner) -> tuple[list[Seat], 
             break
         if top_height_m(obj, poses[k].R_world_obb, poses[k].com_height_m) + _TOP_SLACK_M <= a.H_min_m:
             continue
-        surface = support.pose_surface(obj, poses[k], cell_m=s.seat_depth_cell_m)
-        if float(support.seat_depth_map(surface, lo, hi, s.seat_gap_bridge_m).max(initial=0.0)) < agent.thigh_radius_m:
+        surface, depth = pose_seat_depth(obj, poses[k], k, settings)
+        if float(depth.max(initial=0.0)) < agent.thigh_radius_m:
             continue
         tried += 1
         origins = perch_origins(surface, lo, hi, [yaw_of(y, s) for y in yaw_idx], agent, st.perch_overhang,

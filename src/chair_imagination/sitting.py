@@ -27,7 +27,8 @@ from .settings import Settings, SittingSettings
 from .stability import R_from_euler, StablePose
 
 __all__ = ["SittingTrial", "TrialSpec", "PoseOutcome", "trial_placement", "run_trial", "TrialRunner",
-           "top_height_m", "imagine_functional_poses", "score_trials"]
+           "top_height_m", "imagine_functional_poses", "score_trials", "pose_seat_depth",
+           "facing_in_pose_frame"]
 
 _CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH,
                      agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
@@ -214,7 +215,6 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
             end: str) -> SittingTrial:
     """The raw record of a trial's end state (only reads the world)."""
     s = settings.sitting
-    a = settings.affordance
     q = world.joint_positions(who)
     com_end, R_end = world.object_pose(body)
     axes = world.scored_axes(who)
@@ -222,28 +222,28 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
-    surface, depth = _seat_depth(obj, pose, spec.pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, s)
-    seat_depth = []
+    surface, depth = pose_seat_depth(obj, pose, spec.pose_index, settings)
+    seat_depth, on_seat = [], []
     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH):
         pts = contacts.points(k)
         if not len(pts):
             seat_depth.append(float("nan"))
             continue
         local = support.to_pose_frame(pts, obj, R_end, com_end, pose)
+        on_seat.append(local)
         d = support.lookup(surface, depth, local[:, :2])
         seat_depth.append(float(np.nanmean(np.where(np.isfinite(d), d, 0.0))))
-    seat_point, facing = _where_seated(world, who, contacts, obj, R_end, com_end, pose)
+    seat_point = (tuple(float(v) for v in np.concatenate(on_seat).mean(axis=0)) if on_seat
+                  else (float("nan"),) * 3)
+    facing = _facing(world, who, R_end, pose)
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
                         thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing)
 
 
-def _where_seated(world, who, contacts, obj, R_end, com_end, pose) -> tuple[tuple, tuple]:
-    """(seat_point_m, facing_xy) of a trial's end state, in the pose frame (see SittingTrial)."""
-    pts = np.concatenate([contacts.points(k) for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH)])
-    point = (tuple(float(v) for v in support.to_pose_frame(pts, obj, R_end, com_end, pose).mean(axis=0))
-             if len(pts) else (float("nan"),) * 3)
+def _facing(world, who, R_end, pose) -> tuple:
+    """``SittingTrial.facing_xy`` of a trial's end state: hips to knees, in the pose frame."""
     pos, _ = world.link_frames(who)
     # A link's frame sits at its joint: the thighs' at the hips, the calves' at the knees.
     thigh_w = (pos[agent_mod.RIGHT_CALF] + pos[agent_mod.LEFT_CALF]
@@ -251,11 +251,26 @@ def _where_seated(world, who, contacts, obj, R_end, com_end, pose) -> tuple[tupl
     roll, pitch = pose.roll_pitch
     d = R_from_euler(roll, pitch, 0.0) @ (np.asarray(R_end).T @ thigh_w)
     n = float(np.hypot(d[0], d[1]))
-    facing = (float(d[0] / n), float(d[1] / n)) if n > 1e-6 else (float("nan"),) * 2
-    return point, facing
+    return (float(d[0] / n), float(d[1] / n)) if n > 1e-6 else (float("nan"),) * 2
 
 
 _SURFACES: dict = {}
+
+
+def pose_seat_depth(obj, pose: StablePose, pose_index: int, settings: Settings):
+    """(TopSurface, seat depth map) of a pose over the sitting-height window (H_min..H_max with
+    the top slack), on ``sitting.seat_depth_cell_m`` cells: what the seat-depth test, the
+    skip-narrow shortcut and the seats read.  Cached per object (checked by identity)."""
+    a = settings.affordance
+    return _seat_depth(obj, pose, pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, settings.sitting)
+
+
+def facing_in_pose_frame(yaw_rad) -> np.ndarray:
+    """The body's facing (..., 2) in the pose frame of a trial at object yaw ``yaw_rad`` (scalar or
+    array): it faces world +x and the object is turned by γ, so in the pose frame Rz(-γ)·x.  Its
+    left side is the facing turned by +90°: (sin γ, cos γ)."""
+    g = np.asarray(yaw_rad, float)
+    return np.stack([np.cos(g), -np.sin(g)], axis=-1)
 
 
 def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float, s: SittingSettings):
@@ -380,9 +395,7 @@ class PoseOutcome:
 def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> list[tuple]:
     """Per yaw, the drop origin (pose frame, yaw 0) on the seat with a backrest behind the body
     (``support.backrest_origins``); ``default`` where there is none."""
-    gammas = 2.0 * np.pi * np.arange(s.yaw_count) / s.yaw_count
-    # The object turns by γ; in the pose frame the body, facing world +x, faces Rz(-γ)·x.
-    facings = np.column_stack([np.cos(gammas), -np.sin(gammas)])
+    facings = facing_in_pose_frame(2.0 * np.pi * np.arange(s.yaw_count) / s.yaw_count)
     found = support.backrest_origins(
         surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, facings, np.asarray(default),
         min_depth_m=agent.thigh_radius_m, rise_m=s.backrest_rise_m, gap_m=tuple(s.backrest_gap_m),
@@ -446,7 +459,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
         if s.skip_narrow_poses:
-            _, depth = _seat_depth(obj, poses[k], k, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, s)
+            _, depth = pose_seat_depth(obj, poses[k], k, settings)
             if float(depth.max(initial=0.0)) < agent.thigh_radius_m:
                 outcomes[k] = PoseOutcome(k, "skipped_narrow", tops[k])
                 continue
