@@ -91,8 +91,9 @@ def test_backrest_origin_is_in_front_of_the_back_for_a_body_facing_away_from_it(
     assert -0.15 + 0.10 - 0.02 <= facing_front[0] <= -0.15 + 0.25 + 0.02
     assert abs(facing_front[1]) <= 0.2
     # Of the points that qualify, the one nearest the default origin, here the OBB centre
-    # itself: an ordinary chair keeps the paper's trials.
-    assert abs(facing_front[0]) <= 0.02 and abs(facing_front[1]) <= 0.02
+    # itself, exactly (not the centre of its raster cell): an ordinary chair keeps the paper's
+    # trials.
+    np.testing.assert_array_equal(facing_front, [0.0, 0.0])
 
 
 def test_backrest_origins_of_a_long_sofa_stay_near_the_default_along_its_length():
@@ -106,3 +107,26 @@ def test_backrest_origins_of_a_long_sofa_stay_near_the_default_along_its_length(
 def test_no_seat_no_backrest_origin():
     table = _box_tris([0.8, 0.8, 0.05], [0.0, 0.0, 1.7])  # a shelf board above the window
     assert _origins(table, [[1, 0], [0, 1]]) == [None, None]
+
+
+def _limited_origins(tris, facings, **limits):
+    from chair_imagination.support import backrest_origins
+
+    return backrest_origins(top_surface(tris), 0.1, 1.3, np.asarray(facings, float), np.zeros(2),
+                            min_depth_m=0.06, rise_m=0.25, gap_m=(0.10, 0.25), ahead_m=0.10, **limits)
+
+
+def test_backrest_limits_keep_a_chair_and_drop_a_bed_and_a_counter():
+    limits = {"max_height_m": 0.65, "front_within_m": 0.7}
+    chair, = _limited_origins(_chair_tris(), [[1, 0]], **limits)
+    np.testing.assert_array_equal(chair, [0.0, 0.0])  # the seat's front is 25 cm ahead
+    # A bed 2 m long at 0.5 m before a headboard: a back, but no front edge for the calves.
+    bed = np.concatenate([_box_tris([2.0, 1.4, 0.5], [0.0, 0.0, 0.25]),
+                          _box_tris([0.08, 1.4, 1.0], [-1.04, 0.0, 0.5])])
+    assert _limited_origins(bed, [[1, 0]])[0] is not None  # without limits it qualifies
+    assert _limited_origins(bed, [[1, 0]], **limits) == [None]
+    # A counter at 0.9 m, 0.6 m deep, before a splashback 0.4 m high.
+    counter = np.concatenate([_box_tris([0.6, 1.2, 0.9], [0.0, 0.0, 0.45]),
+                              _box_tris([0.05, 1.2, 1.3], [-0.325, 0.0, 0.65])])
+    assert _limited_origins(counter, [[1, 0]])[0] is not None
+    assert _limited_origins(counter, [[1, 0]], **limits) == [None]

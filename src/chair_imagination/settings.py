@@ -104,6 +104,7 @@ _RANGES: dict[str, dict[str, object]] = {
                          "seat_depth_cell_m", "support_cell_m"), _positive),
         "check_every_steps": _at_least_one, "seat_gap_bridge_m": _non_negative,
         **dict.fromkeys(("tumbled_link_score", "sit_offset_fraction", "drop_height_m", "backrest_rise_m", "backrest_seat_ahead_m",
+                         "backrest_max_height_m", "backrest_front_within_m",
                          "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps"), _non_negative),
     },
     "affordance": {
@@ -450,6 +451,11 @@ class SittingSettings:
     backrest_gap_m : (float, float)
         "backrest" origins: the rise lies this far behind the drop point, not closer (the
         pelvis needs the room) and not farther (10 to 25 cm).
+    backrest_max_height_m : float
+        "backrest" origins: only seats up to this height (0: any in the sitting-height window).
+    backrest_front_within_m : float
+        "backrest" origins: only seat points whose front edge (the surface drops 20 cm or
+        ends) lies within this distance ahead (0: no limit).
     backrest_seat_ahead_m : float
         "backrest" origins: the seat goes on at least this far in front of the drop point.
     steps : int
@@ -531,6 +537,8 @@ class SittingSettings:
     backrest_rise_m: float = 0.25
     backrest_gap_m: tuple[float, ...] = (0.10, 0.25)
     backrest_seat_ahead_m: float = 0.10
+    backrest_max_height_m: float = 0.0
+    backrest_front_within_m: float = 0.0
     steps: int = 500
     time_step_s: float = 1.0 / 240.0
     gravity_mps2: float = 10.0
@@ -733,7 +741,7 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     "preprocess": {"canonical_frame": True, "refine_hulls": True},
     "stability": {"rest_poses": 8},
     "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
-    "sitting": {"drop_origin": "support"},
+    "sitting": {"drop_origin": "backrest", "backrest_max_height_m": 0.65, "backrest_front_within_m": 0.7},
     "affordance": {"min_seat_depth_m": 0.01},
     "decision": {"candidate_height_mean": "correct_trials"},
 }

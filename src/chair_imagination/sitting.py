@@ -399,7 +399,8 @@ def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> 
     found = support.backrest_origins(
         surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, facings, np.asarray(default),
         min_depth_m=agent.thigh_radius_m, rise_m=s.backrest_rise_m, gap_m=tuple(s.backrest_gap_m),
-        ahead_m=s.backrest_seat_ahead_m, bridge_m=s.seat_gap_bridge_m)
+        ahead_m=s.backrest_seat_ahead_m, bridge_m=s.seat_gap_bridge_m,
+        max_height_m=s.backrest_max_height_m, front_within_m=s.backrest_front_within_m)
     return [default if o is None else (round(float(o[0]), 9), round(float(o[1]), 9)) for o in found]
 
 

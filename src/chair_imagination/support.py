@@ -130,13 +130,16 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction
     return np.array([X[i, j], Y[i, j]])
 
 
+#: How far the surface falls at a seat's front edge (the calves hang over it).
+_FRONT_DROP_M = 0.2
+
 #: How far to either side a "backrest" origin looks for room (half a wide seat).
 _HALF_SEAT_M = 0.3
 
 
 def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.ndarray, default_xy,
                      *, min_depth_m: float, rise_m: float, gap_m: tuple, ahead_m: float,
-                     bridge_m: float = 0.04) -> list:
+                     bridge_m: float = 0.04, max_height_m: float = 0.0, front_within_m: float = 0.0) -> list:
     """Per facing direction, where on the seat a body facing that way has a backrest behind it.
 
     A person about to sit picks a spot on the seat with the back behind them.  For a body facing
@@ -144,9 +147,13 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     in [lo, hi], slope within 60°, at least ``min_depth_m`` from the seat's edge), the surface
     behind it rises by ``rise_m`` or more somewhere between ``gap_m[0]`` and ``gap_m[1]`` behind
     it (and not closer: the pelvis needs the room), and the seat goes on ``ahead_m`` in front of
-    it (the thighs rest on it).  Of the cells that qualify, those with the most room to either
-    side (the seat's width across ``f``, at least 80 % of the best: between the arms, not beside
-    one), and of those the one nearest ``default_xy``.
+    it (the thighs rest on it).  With ``max_height_m`` > 0 only seats up to that height qualify,
+    and with ``front_within_m`` > 0 only those whose front edge (the surface drops 20 cm, or
+    ends) lies within that distance ahead: a seat at knee height whose front the calves hang
+    over, not a bed before its headboard or a counter before its splashback.  Of the cells that
+    qualify, those with the most room to either side (the seat's width across ``f``, at least
+    80 % of the best: between the arms, not beside one), and of those the one nearest
+    ``default_xy``.
 
     Parameters
     ----------
@@ -162,6 +169,8 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     """
     h = np.where(np.isfinite(surface.height_m), surface.height_m, -np.inf)
     seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m, bridge_m) >= min_depth_m)
+    if max_height_m > 0:
+        seat &= h <= max_height_m
     out = []
     if not seat.any():
         return [None] * len(facings)
@@ -170,6 +179,10 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     nx, ny = h.shape
     ii, jj = np.nonzero(seat)
     d2_default = (X[ii, jj] - default_xy[0]) ** 2 + (Y[ii, jj] - default_xy[1]) ** 2
+    i_d = int(np.rint((default_xy[0] - surface.x0) / c))
+    j_d = int(np.rint((default_xy[1] - surface.y0) / c))
+    own = np.flatnonzero((ii == i_d) & (jj == j_d))
+    at_default = int(own[0]) if len(own) else None  # index of the default's own cell among the seat cells
     base_h = h[ii, jj]
 
     def look(grid, f, dist, fill):
@@ -198,6 +211,11 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
             level = np.abs(look(h, f, dist, -np.inf) - base_h) < 0.03
             front &= look(seat, f, dist, False) | level
         good = back & ~near & front
+        if front_within_m > 0:
+            edge = np.zeros(len(ii), bool)
+            for dist in np.arange(ahead_m + c, front_within_m + 1e-9, c):
+                edge |= look(h, f, dist, -np.inf) <= base_h - _FRONT_DROP_M
+            good &= edge
         if not good.any():
             out.append(None)
             continue
@@ -212,6 +230,11 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
                 reach = np.where(free, dist, reach)
             room = np.minimum(room, reach)
         good &= room >= 0.8 * float(room[good].max())
+        if at_default is not None and good[at_default]:
+            # The default's own cell qualifies: keep the default itself, not its cell's centre
+            # (an ordinary chair keeps the paper's trials exactly).
+            out.append(np.asarray(default_xy, float).copy())
+            continue
         k = int(np.argmin(np.where(good, d2_default, np.inf)))
         out.append(np.array([X[ii[k], jj[k]], Y[ii[k], jj[k]]]))
     return out
