@@ -125,6 +125,11 @@ def test_backrest_limits_keep_a_chair_and_drop_a_bed_and_a_counter():
                           _box_tris([0.08, 1.4, 1.0], [-1.04, 0.0, 0.5])])
     assert _limited_origins(bed, [[1, 0]])[0] is not None  # without limits it qualifies
     assert _limited_origins(bed, [[1, 0]], **limits) == [None]
+    # Turned 30° towards the bed's side by the headboard, the side edge is near ahead, but 30°
+    # to the other side the mattress goes on along the bed.
+    diagonal = np.array([np.cos(np.pi / 6), -np.sin(np.pi / 6)])
+    assert _limited_origins(bed, [diagonal])[0] is not None
+    assert _limited_origins(bed, [diagonal], **limits) == [None]
     # A counter at 0.9 m, 0.6 m deep, before a splashback 0.4 m high.
     counter = np.concatenate([_box_tris([0.6, 1.2, 0.9], [0.0, 0.0, 0.45]),
                               _box_tris([0.05, 1.2, 1.3], [-0.325, 0.0, 0.65])])

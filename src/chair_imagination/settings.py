@@ -455,7 +455,7 @@ class SittingSettings:
         "backrest" origins: only seats up to this height (0: any in the sitting-height window).
     backrest_front_within_m : float
         "backrest" origins: only seat points whose front edge (the surface drops 20 cm or
-        ends) lies within this distance ahead (0: no limit).
+        ends) lies within this distance ahead, and 30° to either side (0: no limit).
     backrest_seat_ahead_m : float
         "backrest" origins: the seat goes on at least this far in front of the drop point.
     steps : int

@@ -132,6 +132,8 @@ def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction
 
 #: How far the surface falls at a seat's front edge (the calves hang over it).
 _FRONT_DROP_M = 0.2
+#: The front edge is looked for straight ahead and this far to either side.
+_FRONT_CONE_RAD = np.pi / 6
 
 #: How far to either side a "backrest" origin looks for room (half a wide seat).
 _HALF_SEAT_M = 0.3
@@ -149,11 +151,11 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     it (and not closer: the pelvis needs the room), and the seat goes on ``ahead_m`` in front of
     it (the thighs rest on it).  With ``max_height_m`` > 0 only seats up to that height qualify,
     and with ``front_within_m`` > 0 only those whose front edge (the surface drops 20 cm, or
-    ends) lies within that distance ahead: a seat at knee height whose front the calves hang
-    over, not a bed before its headboard or a counter before its splashback.  Of the cells that
-    qualify, those with the most room to either side (the seat's width across ``f``, at least
-    80 % of the best: between the arms, not beside one), and of those the one nearest
-    ``default_xy``.
+    ends) lies within that distance ahead and 30° to either side: a seat at knee height whose
+    front the calves hang over, not a bed before its headboard (facing along it, or turned a
+    little towards its side) or a counter before its splashback.  Of the cells that qualify, those with
+    the most room to either side (the seat's width across ``f``, at least 80 % of the best:
+    between the arms, not beside one), and of those the one nearest ``default_xy``.
 
     Parameters
     ----------
@@ -212,10 +214,14 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
             front &= look(seat, f, dist, False) | level
         good = back & ~near & front
         if front_within_m > 0:
-            edge = np.zeros(len(ii), bool)
-            for dist in np.arange(ahead_m + c, front_within_m + 1e-9, c):
-                edge |= look(h, f, dist, -np.inf) <= base_h - _FRONT_DROP_M
-            good &= edge
+            # Straight ahead and 30° to either side: the edge runs across the body's front (a
+            # body turned towards a bed's side by its headboard sees the side on one ray only).
+            for turn in (-_FRONT_CONE_RAD, 0.0, _FRONT_CONE_RAD):
+                ray = np.array([f[0] * np.cos(turn) - f[1] * np.sin(turn), f[0] * np.sin(turn) + f[1] * np.cos(turn)])
+                edge = np.zeros(len(ii), bool)
+                for dist in np.arange(ahead_m + c, front_within_m + 1e-9, c):
+                    edge |= look(h, ray, dist, -np.inf) <= base_h - _FRONT_DROP_M
+                good &= edge
         if not good.any():
             out.append(None)
             continue
