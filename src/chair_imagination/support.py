@@ -153,9 +153,9 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     and with ``front_within_m`` > 0 only those whose front edge (the surface drops 20 cm, or
     ends) lies within that distance ahead and 30° to either side: a seat at knee height whose
     front the calves hang over, not a bed before its headboard (facing along it, or turned a
-    little towards its side) or a counter before its splashback.  Of the cells that qualify, those with
-    the most room to either side (the seat's width across ``f``, at least 80 % of the best:
-    between the arms, not beside one), and of those the one nearest ``default_xy``.
+    little towards its side) or a counter before its splashback.  Of the cells that qualify,
+    those with the most room to either side (the seat's width across ``f``, at least 80 % of
+    the best: between the arms, not beside one), and of those the one nearest ``default_xy``.
 
     Parameters
     ----------
@@ -217,7 +217,8 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
             # Straight ahead and 30° to either side: the edge runs across the body's front (a
             # body turned towards a bed's side by its headboard sees the side on one ray only).
             for turn in (-_FRONT_CONE_RAD, 0.0, _FRONT_CONE_RAD):
-                ray = np.array([f[0] * np.cos(turn) - f[1] * np.sin(turn), f[0] * np.sin(turn) + f[1] * np.cos(turn)])
+                cos, sin = np.cos(turn), np.sin(turn)
+                ray = np.array([f[0] * cos - f[1] * sin, f[0] * sin + f[1] * cos])
                 edge = np.zeros(len(ii), bool)
                 for dist in np.arange(ahead_m + c, front_within_m + 1e-9, c):
                     edge |= look(h, ray, dist, -np.inf) <= base_h - _FRONT_DROP_M
