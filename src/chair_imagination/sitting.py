@@ -257,14 +257,6 @@ def _facing(world, who, R_end, pose) -> tuple:
 _SURFACES: dict = {}
 
 
-def pose_seat_depth(obj, pose: StablePose, pose_index: int, settings: Settings):
-    """(TopSurface, seat depth map) of a pose over the sitting-height window (H_min..H_max with
-    the top slack), on ``sitting.seat_depth_cell_m`` cells: what the seat-depth test, the
-    skip-narrow shortcut and the seats read.  Cached per object (checked by identity)."""
-    a = settings.affordance
-    return _seat_depth(obj, pose, pose_index, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, settings.sitting)
-
-
 def facing_in_pose_frame(yaw_rad) -> np.ndarray:
     """The body's facing (..., 2) in the pose frame of a trial at object yaw ``yaw_rad`` (scalar or
     array): it faces world +x and the object is turned by γ, so in the pose frame Rz(-γ)·x.  Its
@@ -273,8 +265,12 @@ def facing_in_pose_frame(yaw_rad) -> np.ndarray:
     return np.stack([np.cos(g), -np.sin(g)], axis=-1)
 
 
-def _seat_depth(obj, pose: StablePose, pose_index: int, lo_m: float, hi_m: float, s: SittingSettings):
-    """(TopSurface, seat depth map) of a pose, cached per object (checked by identity)."""
+def pose_seat_depth(obj, pose: StablePose, pose_index: int, settings: Settings):
+    """(TopSurface, seat depth map) of a pose over the sitting-height window (H_min..H_max with
+    the top slack), on ``sitting.seat_depth_cell_m`` cells: what the seat-depth test, the
+    skip-narrow shortcut and the seats read.  Cached per object (checked by identity)."""
+    a, s = settings.affordance, settings.sitting
+    lo_m, hi_m = a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M
     entry = _SURFACES.get(id(obj))
     if entry is None or entry[0]() is not obj:
         _SURFACES.clear()  # one object at a time per process: drop the previous one
