@@ -63,9 +63,23 @@ def test_key_configuration_references_match_method_sheet():
     ((0, 0, 1, 1, 2, 1), "reference", True),  # arms count in the total
     ((0, 0, 1, 1, 2, 1), "paper", False),
     ((5, 5, 0, 4, 0, 0), "paper", False),    # one thigh only
+    # "back": an upper arm pushed forward (the last two counts) holds the back, and counts in P.
+    ((0, 0, 2, 2, 1, 0, 1, 0), "back", True),
+    ((0, 0, 2, 2, 1, 0, 1, 0), "paper", False),
+    ((0, 0, 2, 2, 1, 1, 0, 0), "back", False),  # arms on armrests: pushed up, not forward
+    ((0, 0, 2, 1, 1, 1, 1, 0), "back", False),  # 4 points
+    ((0, 2, 2, 2, 0, 0), "back", True),          # six counts (records before the arm split) read as 0
+    ((0, 0, 2, 2, 2, 0), "back", False),
 ])
 def test_contacts(counts, rule, ok):
     assert aff.contacts_ok(counts, rule, 5) is ok
+
+
+def test_back_touched():
+    assert aff.back_touched((0, 0, 2, 2, 1, 0, 1, 0), "back")
+    assert not aff.back_touched((0, 0, 2, 2, 1, 0, 1, 0), "paper")
+    assert aff.back_touched((1, 0, 2, 2, 0, 0), "paper")
+    assert not aff.back_touched((0, 0, 2, 2, 3, 3, 0, 0), "back")
 
 
 def test_sitting_height():
@@ -124,3 +138,19 @@ def test_score_trial_correct_sitting():
     assert t.correct and t.J == 0 and t.L == pytest.approx(0) and t.H_m == pytest.approx(0.455)
     too_low = aff.score_trial(q, ref, (0, 2, 3, 3, 0, 0), (0.05, 0.05), S, C_KEY, ref)
     assert not too_low.correct
+
+
+def test_back_rule_counts_arms_only_at_knee_height():
+    """"back": an arm pushed forward stands in for the back on a seat 0.35-0.65 m high only; a
+    head or chest contact counts at any height, as in the paper's rule."""
+    a = AffordanceSettings()
+    back = AffordanceSettings(contact_rule="back")
+    arm = (0, 0, 2, 2, 1, 0, 1, 0)
+    chest = (0, 1, 2, 2, 0, 0, 0, 0)
+    H = np.array([0.30, 0.44, 0.64, 0.70, 1.2])
+    n = len(H)
+    J, L = np.full(n, 0.5), np.full(n, 0.1)
+    assert aff.correct_sittings(J, L, H, [arm] * n, back).tolist() == [False, True, True, False, False]
+    assert not aff.correct_sittings(J, L, H, [arm] * n, a).any()
+    assert aff.correct_sittings(J, L, H, [chest] * n, back).all()
+    assert aff.correct_sittings(J, L, H, [chest] * n, a).all()

@@ -44,3 +44,24 @@ def test_calibration_lowers_N_thr_when_training_chairs_sit_rarely():
     assert report["right_before"] == 1
     assert report["right_after"] == 5
     assert tuned.decision.N_thr <= 3
+
+
+def test_saved_trials_keep_every_contact_count_and_objects_without_trials(tmp_path):
+    """A trial's eight contact counts survive the trial file; an object whose poses were all
+    skipped (no trials) still writes one."""
+    from types import SimpleNamespace
+
+    from chair_imagination.affordance import CONTACT_LINKS
+    from chair_imagination.evaluation.results import save_trials
+
+    t = SimpleNamespace(joint_positions=np.zeros(18), scored_axes=np.tile(KEY_AXES, (1, 1)),
+                        contact_counts=(0, 0, 2, 2, 1, 0, 1, 0), thigh_contact_z_m=(0.45, 0.45),
+                        thigh_seat_depth_m=(0.1, 0.1))
+    for name, trials in (("one", (t,)), ("none", ())):
+        im = SimpleNamespace(outcomes=[SimpleNamespace(index=0, trials=trials, status="evaluated",
+                                                       top_height_m=0.9)])
+        save_trials(im, tmp_path / f"{name}.npz")
+        with np.load(tmp_path / f"{name}.npz") as d:
+            assert d["contact_counts"].shape == (len(trials), len(CONTACT_LINKS))
+            if trials:
+                assert tuple(d["contact_counts"][0]) == t.contact_counts

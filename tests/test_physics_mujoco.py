@@ -431,3 +431,31 @@ def test_contact_margin_counts_near_points_without_changing_the_motion(agent):
     d = w.data
     dist = d.contact.dist[:d.ncon]
     assert np.any((dist > 0) & (dist <= 0.005))  # a point near, not touching, is there
+
+
+@pytest.mark.parametrize("engine", ["mujoco", "pybullet"])
+def test_contact_pushes_point_from_the_object_into_the_agent(agent, engine):
+    """Each contact's push is a unit normal along which the object pushes the agent: up under
+    the thighs on the seat, forward (+x, the way the body faces) from the backrest at -x."""
+    pytest.importorskip(engine)
+    obj = block_chair()
+    w = make_world(engine)
+    w.reset(time_step_s=DT, gravity_mps2=10.0, solver_iterations=50)
+    w.add_ground()
+    b = w.add_object(obj, com_position_m=obj.com_obb_m + [0.0, 0.0, 0.225], R_world_obb=np.eye(3),
+                     restitution=0.0, lateral_friction=1.0)
+    a = w.add_agent(agent, base_position_m=[-0.06, 0, 0.6], base_quaternion_xyzw=BASE_QUAT,
+                    joint_positions=agent_mod.C_PRE)
+    w.step(400)
+    c = w.contacts(a, b)
+    for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH):
+        assert c.count(k) > 0 and c.pushes(k).shape == c.points(k).shape
+        np.testing.assert_allclose(np.linalg.norm(c.pushes(k), axis=1), 1.0, atol=1e-6)
+        on_seat = c.points(k)[:, 2] < 0.46
+        assert on_seat.any() and np.all(c.pushes(k)[on_seat, 2] > 0.9)
+    pts = np.vstack([c.points(k) for k in c.points_on_agent_m])
+    push = np.vstack([c.pushes(k) for k in c.points_on_agent_m])
+    at_back = pts[:, 0] < -0.225 + 0.05 + 0.005   # the backrest's front face is at x = -0.175
+    at_back &= pts[:, 2] > 0.47
+    assert at_back.any()
+    assert np.all(push[at_back, 0] > 0.9)

@@ -22,10 +22,12 @@ from .settings import AffordanceSettings, DecisionSettings
 __all__ = ["TrialScore", "PoseScore", "joint_score", "link_score", "sitting_height", "contacts_ok",
            "score_trial", "pose_score", "select_candidate", "sitting_quality", "decide", "explain",
            "joint_scores", "link_scores", "sitting_heights", "contacts_ok_all", "seat_depths", "correct_sittings",
-           "summarise_pose", "decide_all", "CONTACT_LINKS"]
+           "summarise_pose", "decide_all", "back_touched", "CONTACT_LINKS"]
 
-#: Order of the contact counts in a trial record.
-CONTACT_LINKS = ("head", "chest", "right_thigh", "left_thigh", "left_arm", "right_arm")
+#: Order of the contact counts in a trial record.  The last two are the upper-arm contacts that
+#: push the body forward, from behind (records of the first six only read them as 0).
+CONTACT_LINKS = ("head", "chest", "right_thigh", "left_thigh", "left_arm", "right_arm",
+                 "left_arm_behind", "right_arm_behind")
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ class TrialScore:
         Link rotation score (dimensionless).
     H_m : float
         Sitting height: mean world height of the thigh contacts (m); 0 without thigh contacts.
-    contacts : tuple of 6 ints
+    contacts : tuple of 8 ints
         Contact points with the object per link, in ``CONTACT_LINKS`` order.
     correct : bool
         Whether the trial is a correct sitting.
@@ -114,18 +116,37 @@ def sitting_heights(thigh_z_m: ArrayLike) -> np.ndarray:
     return np.where(have.all(axis=1), both, one)
 
 
+def _count_columns(counts: ArrayLike) -> list[np.ndarray]:
+    """The 8 columns of counts (n, 6) or (n, 8) in ``CONTACT_LINKS`` order (absent ones 0)."""
+    c = np.asarray(counts, np.int64)
+    c = c.reshape(-1, c.shape[-1] if c.ndim and c.shape[-1] in (6, 8) else 6)
+    if c.shape[1] == 6:
+        c = np.concatenate([c, np.zeros((len(c), 2), np.int64)], axis=1)
+    return [c[:, k] for k in range(8)]
+
+
 def contacts_ok_all(counts: ArrayLike, rule: str, P_thr: int) -> np.ndarray:
-    """The contact part of the correct-sitting test for counts (n, 6) (head, chest, right
-    thigh, left thigh, left arm, right arm).  "paper": (P_H + P_C)·P_LT·P_RT > 0 and
-    P_H + P_C + P_LT + P_RT ≥ P_thr.  "reference": P_LT·P_RT > 0 and the total with both upper
-    arms ≥ P_thr."""
-    c = np.asarray(counts, np.int64).reshape(-1, 6)
-    head, chest, rt, lt, la, ra = (c[:, k] for k in range(6))
+    """The contact part of the correct-sitting test for counts (n, 8) or (n, 6) in
+    ``CONTACT_LINKS`` order.  "paper": (P_H + P_C)·P_LT·P_RT > 0 and P_H + P_C + P_LT + P_RT ≥
+    P_thr.  "reference": P_LT·P_RT > 0 and the total with both upper arms ≥ P_thr.  "back": as
+    "paper", with the upper arms' contacts that push the body forward (an arm against the
+    backrest, where it meets the back before the chest) counted with the head and chest."""
+    head, chest, rt, lt, la, ra, lab, rab = _count_columns(counts)
     if rule == "paper":
         return ((head + chest) * lt * rt > 0) & (head + chest + lt + rt >= P_thr)
     if rule == "reference":
         return (lt * rt > 0) & (head + chest + lt + rt + la + ra >= P_thr)
+    if rule == "back":
+        back = head + chest + lab + rab
+        return (back * lt * rt > 0) & (back + lt + rt >= P_thr)
     raise ValueError(f"unknown contact rule {rule!r}")
+
+
+def back_touched(counts: ArrayLike, rule: str) -> bool:
+    """Whether the object touches the body's back under ``rule``: the head or chest, and with
+    "back" also an upper arm pushed forward (one trial's counts, ``CONTACT_LINKS`` order)."""
+    head, chest, _, _, _, _, lab, rab = (int(v[0]) for v in _count_columns([list(counts)]))
+    return head + chest + (lab + rab if rule == "back" else 0) > 0
 
 
 def seat_depths(thigh_seat_depth_m: ArrayLike) -> np.ndarray:
@@ -139,9 +160,14 @@ def seat_depths(thigh_seat_depth_m: ArrayLike) -> np.ndarray:
 def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: ArrayLike, s: AffordanceSettings,
                      thigh_seat_depth_m: ArrayLike | None = None) -> np.ndarray:
     """Which trials (n,) are correct sittings: J < J_thr, L < L_thr, H_min < H < H_max, the
-    contact rule, and (when ``s.min_seat_depth_m`` > 0) both thighs that far inside the seat."""
-    ok = (J < s.J_thr) & (L < s.L_thr) & (H_m > s.H_min_m) & (H_m < s.H_max_m) & contacts_ok_all(
-        counts, s.contact_rule, s.P_thr)
+    contact rule, and (when ``s.min_seat_depth_m`` > 0) both thighs that far inside the seat.
+    The "back" rule's arms count only at sitting heights within ``s.arm_back_height_m``."""
+    H_m = np.asarray(H_m, float)
+    contacts = contacts_ok_all(counts, s.contact_rule, s.P_thr)
+    if s.contact_rule == "back":
+        lo, hi = s.arm_back_height_m
+        contacts = contacts_ok_all(counts, "paper", s.P_thr) | (contacts & (H_m > lo) & (H_m < hi))
+    ok = (J < s.J_thr) & (L < s.L_thr) & (H_m > s.H_min_m) & (H_m < s.H_max_m) & contacts
     if s.min_seat_depth_m > 0 and thigh_seat_depth_m is not None:
         ok &= seat_depths(thigh_seat_depth_m) >= s.min_seat_depth_m
     return ok
@@ -205,7 +231,7 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
         θ_res (rad).
     scored_axes : (4, 3) float
         World directions of the scored link axes (pelvis y, chest y, thigh x, thigh x).
-    contact_counts : 6 ints
+    contact_counts : 8 (or 6) ints
         See ``CONTACT_LINKS``.
     thigh_z_m : (float, float)
         Mean contact height of the right and left thigh (NaN where none), metres.
@@ -299,6 +325,10 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
                  "on head, chest and thighs together",
         "reference": f"both thighs touch the object, with at least {a.P_thr} contact points on head, chest, "
                      "thighs and upper arms together (no back contact needed)",
+        "back": f"the head or chest and both thighs touch the object, with at least {a.P_thr} contact points "
+                f"on head, chest and thighs together; on a seat {g(a.arm_back_height_m[0])}–"
+                f"{g(a.arm_back_height_m[1])} m high, an upper arm that the object pushes forward (from "
+                f"behind) counts as the back, its points with them",
     }.get(a.contact_rule, a.contact_rule)
     sitting = (f"A trial is a correct sitting when the joint score J < {g(a.J_thr)} rad, the link score "
                f"L < {g(a.L_thr)}, the sitting height {g(a.H_min_m)} m < H < {g(a.H_max_m)} m, and {contacts}")

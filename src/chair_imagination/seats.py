@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import support
+from .affordance import back_touched
 from .sitting import _TOP_SLACK_M, TrialSpec, facing_in_pose_frame, pose_seat_depth, score_trials, top_height_m, yaw_of
 from .stability import R_from_euler
 
@@ -244,7 +245,7 @@ def imagine_seats(obj, pose, outcome, agent, settings, runner) -> tuple[list[Sea
     rank = np.array([-np.inf if t is best else sc.J * sc.L for t, sc in rows])
     seats = find_seats(np.array([t.seat_point_m for t, _ in rows]), np.array([t.facing_xy for t, _ in rows]),
                        np.array([sc.H_m for _, sc in rows]),
-                       np.array([sc.contacts[0] + sc.contacts[1] > 0 for _, sc in rows]), rank,
+                       np.array([back_touched(sc.contacts, settings.affordance.contact_rule) for _, sc in rows]), rank,
                        st.seat_spacing * width, surface, st.height_tolerance_m, bridge)
     return seats, probes
 
@@ -319,7 +320,7 @@ def imagine_seat_kind(obj, poses, agent, settings, runner) -> tuple[list[Seat], 
         best = good[int(np.argmin(tilt))]
         heights = np.array([float(np.mean(t.thigh_contact_z_m)) for t in good])
         seats = find_seats(np.array([t.seat_point_m for t in good]), np.array([t.facing_xy for t in good]), heights,
-                           np.array([t.contact_counts[0] + t.contact_counts[1] > 0 for t in good]), tilt,
+                           np.array([back_touched(t.contact_counts, a.contact_rule) for t in good]), tilt,
                            st.seat_spacing * agent.shoulder_width_m, surface, st.height_tolerance_m,
                            s.seat_gap_bridge_m)
         return seats, k, best.yaw_rad, ran

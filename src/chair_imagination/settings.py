@@ -601,14 +601,28 @@ class AffordanceSettings:
         few millimetres apart; MuJoCo reports only touching points, so a thigh resting on a
         sloped or domed cushion shows one point where pybullet shows two to four.  MuJoCo only
         (pybullet keeps its own manifold).  0 (the paper): the engine's touching contacts.
-    contact_rule : {"paper", "reference"}
+    contact_rule : {"paper", "reference", "back"}
         "paper": (P_H + P_C)·P_LT·P_RT > 0 and P_H + P_C + P_LT + P_RT ≥ P_thr (back support
         required).  "reference": both thighs touch and P ≥ P_thr with the upper arms counted in P
-        (the code's effective rule: no back contact needed).
+        (the code's effective rule: no back contact needed).  "back": as "paper", with the upper
+        arms' contact points that push the body forward (within 60° of its horizontal facing)
+        counted as back support and in P: the body's arms hang beside and a little behind its
+        chest, so on an upright backrest they meet it first and hold the chest off it.  The
+        arms stand in for the back only in trials whose sitting height lies within
+        ``arm_back_height_m``; elsewhere "back" is "paper".
+    arm_back_height_m : (float, float)
+        The sitting heights (m, exclusive) at which the "back" rule counts arms pushed forward as
+        back support: a seat at knee height, from a short adult's (0.35 m) to the highest seat
+        the backrest drop origins take (0.65 m).  An arm held from behind while the body lies on
+        a low cart or platform, or perches on a counter or a trolley, is not sitting on a chair.
     """
 
     def __post_init__(self) -> None:
         _check_ranges("affordance", self)
+        lo_hi = tuple(self.arm_back_height_m)
+        if len(lo_hi) != 2 or not 0.0 <= lo_hi[0] < lo_hi[1]:
+            raise ValueError(f"affordance.arm_back_height_m must be two heights 0 <= low < high (m), "
+                             f"got {self.arm_back_height_m!r}")
 
     joint_weights: tuple[float, ...] = (
         0.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -632,7 +646,8 @@ class AffordanceSettings:
     H_min_m: float = 0.1
     H_max_m: float = 1.3
     P_thr: int = 5
-    contact_rule: Literal["paper", "reference"] = "paper"
+    contact_rule: Literal["paper", "reference", "back"] = "paper"
+    arm_back_height_m: tuple[float, ...] = (0.35, 0.65)
     contact_margin_m: float = 0.0
     min_seat_depth_m: float = 0.0
 

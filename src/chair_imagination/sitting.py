@@ -32,6 +32,9 @@ __all__ = ["SittingTrial", "TrialSpec", "PoseOutcome", "trial_placement", "run_t
 
 _CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH,
                      agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
+#: An upper-arm contact holds the body up from behind when the object pushes it within 60° of
+#: the body's horizontal facing (a backrest reclined up to 60°, not an armrest or a table top).
+_BACK_PUSH_COS = 0.5
 
 
 @dataclass(frozen=True)
@@ -64,8 +67,9 @@ class SittingTrial:
         θ_res.
     scored_axes : (4, 3) float
         World directions of the pelvis y, chest y and both thigh x axes.
-    contact_counts : tuple of 6 ints
-        Agent–object contact points of head, chest, right thigh, left thigh, left and right upper arm.
+    contact_counts : tuple of 8 ints
+        Agent–object contact points of head, chest, right thigh, left thigh, left and right upper
+        arm, and of those on the left and right upper arm that push the body forward (from behind).
     thigh_contact_z_m : (float, float)
         Mean height of the right and left thigh's contact points (NaN where none).
     base_position_m : (3,) float
@@ -219,7 +223,11 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     com_end, R_end = world.object_pose(body)
     axes = world.scored_axes(who)
     contacts = world.contacts(who, body)
-    counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS)
+    pos, _ = world.link_frames(who)
+    forward = _forward_world(pos)
+    counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS) + tuple(
+        int(np.sum(contacts.pushes(k) @ forward >= _BACK_PUSH_COS))
+        for k in (agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM))
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
     surface, depth = pose_seat_depth(obj, pose, spec.pose_index, settings)
@@ -235,19 +243,32 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
         seat_depth.append(float(np.nanmean(np.where(np.isfinite(d), d, 0.0))))
     seat_point = (tuple(float(v) for v in np.concatenate(on_seat).mean(axis=0)) if on_seat
                   else (float("nan"),) * 3)
-    facing = _facing(world, who, R_end, pose)
+    facing = _facing(pos, R_end, pose)
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
                         thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing)
 
 
-def _facing(world, who, R_end, pose) -> tuple:
+def _hips_to_knees(link_pos_world: np.ndarray) -> np.ndarray:
+    """The mean thigh direction (3,), world, unnormalised, from the agent's link positions.
+
+    A link's frame sits at its joint: the thighs' at the hips, the calves' at the knees."""
+    pos = link_pos_world
+    return (pos[agent_mod.RIGHT_CALF] + pos[agent_mod.LEFT_CALF]
+            - pos[agent_mod.RIGHT_THIGH] - pos[agent_mod.LEFT_THIGH]) / 2.0
+
+
+def _forward_world(link_pos_world: np.ndarray) -> np.ndarray:
+    """The body's horizontal facing (3,), world, unit (zero when its thighs stand upright)."""
+    d = _hips_to_knees(link_pos_world) * np.array([1.0, 1.0, 0.0])
+    n = float(np.linalg.norm(d))
+    return d / n if n > 1e-6 else np.zeros(3)
+
+
+def _facing(link_pos_world: np.ndarray, R_end, pose) -> tuple:
     """``SittingTrial.facing_xy`` of a trial's end state: hips to knees, in the pose frame."""
-    pos, _ = world.link_frames(who)
-    # A link's frame sits at its joint: the thighs' at the hips, the calves' at the knees.
-    thigh_w = (pos[agent_mod.RIGHT_CALF] + pos[agent_mod.LEFT_CALF]
-               - pos[agent_mod.RIGHT_THIGH] - pos[agent_mod.LEFT_THIGH]) / 2.0
+    thigh_w = _hips_to_knees(link_pos_world)
     roll, pitch = pose.roll_pitch
     d = R_from_euler(roll, pitch, 0.0) @ (np.asarray(R_end).T @ thigh_w)
     n = float(np.hypot(d[0], d[1]))
@@ -402,8 +423,8 @@ def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> 
 
 def _near_sitting(sc: affordance.TrialScore, a) -> bool:
     """A loose version of the correct-sitting test: the agent came to rest sitting-like on it."""
-    head, chest, rt, lt = sc.contacts[:4]
-    return (rt > 0 and lt > 0 and head + chest > 0 and a.H_min_m < sc.H_m < a.H_max_m
+    rt, lt = sc.contacts[2:4]
+    return (rt > 0 and lt > 0 and affordance.back_touched(sc.contacts, a.contact_rule) and a.H_min_m < sc.H_m < a.H_max_m
             and sc.L < 2 * a.L_thr and sc.J < 2 * a.J_thr)
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._proc import atomic_write_bytes, to_jsonable
+from ..affordance import CONTACT_LINKS
 
 if TYPE_CHECKING:
     from ..pipeline import Imagination
@@ -34,7 +35,8 @@ def save_trials(im: "Imagination", path: Path) -> None:
     tops = np.array([o.top_height_m for o in im.outcomes])
     buf = io.BytesIO()
     np.savez_compressed(buf, pose_index=np.array(pose_idx, int), joint_positions=np.array(q).reshape(-1, 18),
-                        scored_axes=np.array(axes).reshape(-1, 4, 3), contact_counts=np.array(counts).reshape(-1, 6),
+                        scored_axes=np.array(axes).reshape(-1, 4, 3),
+                        contact_counts=np.array(counts, np.int64).reshape(-1, len(CONTACT_LINKS)),
                         thigh_z=np.array(thigh_z).reshape(-1, 2), thigh_seat_depth=np.array(depth).reshape(-1, 2),
                         pose_status=status, top_height_m=tops,
                         n_poses=len(im.outcomes))

@@ -167,9 +167,13 @@ class BulletWorld(World):
     def contacts(self, agent: int, obj: int) -> Contacts:
         pts = pybullet.getContactPoints(bodyA=obj, bodyB=agent, physicsClientId=self._cid)
         by_link: dict[int, list] = {}
+        push: dict[int, list] = {}
         for c in pts:
             by_link.setdefault(int(c[4]), []).append(c[6])  # linkIndexB, positionOnB
-        return Contacts({k: np.asarray(v, float) for k, v in by_link.items()})
+            # contactNormalOnB points from the agent (B) towards the object (A).
+            push.setdefault(int(c[4]), []).append([-c[7][0], -c[7][1], -c[7][2]])
+        return Contacts({k: np.asarray(v, float) for k, v in by_link.items()},
+                        {k: np.asarray(v, float) for k, v in push.items()})
 
     def touches_ground(self, body: int) -> bool:
         if self._ground < 0:

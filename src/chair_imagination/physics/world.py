@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,9 +19,12 @@ class Contacts:
     ----------
     points_on_agent_m : dict[int, (k, 3) float]
         For each agent link index with contacts, the contact positions on the agent (world).
+    push_on_agent : dict[int, (k, 3) float]
+        The same contacts' unit normals, pointing the way the object pushes the agent (world).
     """
 
     points_on_agent_m: dict
+    push_on_agent: dict = field(default_factory=dict)
 
     def count(self, link: int) -> int:
         pts = self.points_on_agent_m.get(link)
@@ -30,6 +33,10 @@ class Contacts:
     def points(self, link: int) -> np.ndarray:
         pts = self.points_on_agent_m.get(link)
         return np.zeros((0, 3)) if pts is None else pts
+
+    def pushes(self, link: int) -> np.ndarray:
+        n = self.push_on_agent.get(link)
+        return np.zeros((0, 3)) if n is None else n
 
 
 class World(ABC):

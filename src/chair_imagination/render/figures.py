@@ -84,7 +84,7 @@ def _trial_caption(im, shown: ShownTrial, rec: TrialRecording | None) -> list[st
              f"drop position {t.spec.position_index}  ·  {end}")
     if rec is not None and not rec.reproduced:
         line1 += "  ·  RE-RUN DIFFERS FROM THE PIPELINE"
-    head, chest, r_thigh, l_thigh, l_arm, r_arm = (int(x) for x in sc.contacts)
+    head, chest, r_thigh, l_thigh, l_arm, r_arm = (int(x) for x in sc.contacts[:6])
     touching = [f"head {head}" if head else "", f"chest {chest}" if chest else "",
                 f"thighs {r_thigh}+{l_thigh}" if r_thigh or l_thigh else "",
                 f"arms {l_arm}+{r_arm}" if l_arm or r_arm else ""]

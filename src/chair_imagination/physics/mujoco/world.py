@@ -284,10 +284,13 @@ class MujocoWorld(_ModelBuilder, World):
         sign = np.where(hit1[sel], -0.5, 0.5)
         pts = posc + (sign * dist)[:, None] * normal
         links = np.where(hit1[sel], link[g1[sel]], link[g2[sel]])
-        out = {}
+        # The normal points from geom 1 to geom 2: it pushes the agent when the agent is geom 2.
+        push = normal * np.where(hit1[sel], -1.0, 1.0)[:, None]
+        out, out_push = {}, {}
         for k in np.unique(links):
             out[int(k)] = pts[links == k]
-        return Contacts(out)
+            out_push[int(k)] = push[links == k]
+        return Contacts(out, out_push)
 
     def touches_ground(self, body: int) -> bool:
         self._ensure()
