@@ -749,15 +749,16 @@ DEFAULT_PRESET = "fast"
 #: the dev set (numbers in docs/design.md): a fixed-size agent (metric inputs: a person's size
 #: does not depend on the furniture), the seat-depth condition (thighs on a seat, not on a rail),
 #: drops over the seat where the OBB centre is over empty space (corner sofas), the candidate
-#: ranked by the height of its correct sittings only (not of where failed trials ended), and the
-#: MuJoCo engine.  They change results, not just speed.
+#: ranked by the height of its correct sittings only (not of where failed trials ended), an upper
+#: arm held from behind counted as back support on a seat at knee height, and the MuJoCo engine.
+#: They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
     "preprocess": {"canonical_frame": True, "refine_hulls": True},
     "stability": {"rest_poses": 8},
     "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
     "sitting": {"drop_origin": "backrest", "backrest_max_height_m": 0.65, "backrest_front_within_m": 0.7},
-    "affordance": {"min_seat_depth_m": 0.01},
+    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back"},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 
