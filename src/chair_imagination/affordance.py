@@ -145,8 +145,10 @@ def contacts_ok_all(counts: ArrayLike, rule: str, P_thr: int) -> np.ndarray:
 def back_touched(counts: ArrayLike, rule: str) -> bool:
     """Whether the object touches the body's back under ``rule``: the head or chest, and with
     "back" also an upper arm pushed forward (one trial's counts, ``CONTACT_LINKS`` order)."""
-    head, chest, _, _, _, _, lab, rab = (int(v[0]) for v in _count_columns([list(counts)]))
-    return head + chest + (lab + rab if rule == "back" else 0) > 0
+    back = int(counts[0]) + int(counts[1])
+    if rule == "back":
+        back += sum(int(v) for v in counts[6:8])  # absent (0) in six-count records
+    return back > 0
 
 
 def seat_depths(thigh_seat_depth_m: ArrayLike) -> np.ndarray:

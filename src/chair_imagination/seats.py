@@ -18,7 +18,8 @@ import numpy as np
 
 from . import support
 from .affordance import back_touched
-from .sitting import _TOP_SLACK_M, TrialSpec, facing_in_pose_frame, pose_seat_depth, score_trials, top_height_m, yaw_of
+from .sitting import (TrialSpec, facing_in_pose_frame, pose_seat_depth, score_trials, seat_window_m, too_low,
+                      top_height_m, yaw_of)
 from .stability import R_from_euler
 
 __all__ = ["Seat", "cluster_sittings", "seat_mask", "run_extent", "find_seats", "probe_origins", "seat_record"]
@@ -296,14 +297,14 @@ def imagine_seat_kind(obj, poses, agent, settings, runner) -> tuple[list[Seat], 
         Every perch trial run.
     """
     st, a, s = settings.seats, settings.affordance, settings.sitting
-    lo, hi = a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M
+    lo, hi = seat_window_m(a)
     yaw_idx = sorted({int(round(i * s.yaw_count / st.perch_yaws)) % s.yaw_count for i in range(st.perch_yaws)})
     order = sorted(range(len(poses)), key=lambda k: (-poses[k].n_drops, k))
     tried, ran = 0, []
     for k in order:
         if tried >= st.perch_poses:
             break
-        if top_height_m(obj, poses[k].R_world_obb, poses[k].com_height_m) + _TOP_SLACK_M <= a.H_min_m:
+        if too_low(top_height_m(obj, poses[k].R_world_obb, poses[k].com_height_m), a):
             continue
         surface, depth = pose_seat_depth(obj, poses[k], k, settings)
         if float(depth.max(initial=0.0)) < agent.thigh_radius_m:

@@ -28,7 +28,7 @@ from .stability import R_from_euler, StablePose
 
 __all__ = ["SittingTrial", "TrialSpec", "PoseOutcome", "trial_placement", "run_trial", "TrialRunner",
            "top_height_m", "imagine_functional_poses", "score_trials", "pose_seat_depth",
-           "facing_in_pose_frame"]
+           "facing_in_pose_frame", "seat_window_m", "too_low"]
 
 _CONTACT_LINK_IDS = (agent_mod.HEAD, agent_mod.CHEST, agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH,
                      agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
@@ -290,8 +290,8 @@ def pose_seat_depth(obj, pose: StablePose, pose_index: int, settings: Settings):
     """(TopSurface, seat depth map) of a pose over the sitting-height window (H_min..H_max with
     the top slack), on ``sitting.seat_depth_cell_m`` cells: what the seat-depth test, the
     skip-narrow shortcut and the seats read.  Cached per object (checked by identity)."""
-    a, s = settings.affordance, settings.sitting
-    lo_m, hi_m = a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M
+    s = settings.sitting
+    lo_m, hi_m = seat_window_m(settings.affordance)
     entry = _SURFACES.get(id(obj))
     if entry is None or entry[0]() is not obj:
         _SURFACES.clear()  # one object at a time per process: drop the previous one
@@ -376,6 +376,17 @@ class TrialRunner:
 _TOP_SLACK_M = 0.02
 
 
+def seat_window_m(a) -> tuple[float, float]:
+    """The heights (m) a seat's top surface may have: the sitting-height window H_min..H_max of
+    ``a`` (AffordanceSettings), widened by the top slack."""
+    return a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M
+
+
+def too_low(top_m: float, a) -> bool:
+    """Whether a pose whose top is at ``top_m`` cannot hold a sitting (even with the slack)."""
+    return top_m + _TOP_SLACK_M <= a.H_min_m
+
+
 @dataclass(frozen=True)
 class PoseOutcome:
     """The sitting stage's result for one stable pose.
@@ -414,7 +425,7 @@ def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> 
     (``support.backrest_origins``); ``default`` where there is none."""
     facings = facing_in_pose_frame(2.0 * np.pi * np.arange(s.yaw_count) / s.yaw_count)
     found = support.backrest_origins(
-        surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M, facings, np.asarray(default),
+        surface, *seat_window_m(a), facings, np.asarray(default),
         min_depth_m=agent.thigh_radius_m, rise_m=s.backrest_rise_m, gap_m=tuple(s.backrest_gap_m),
         ahead_m=s.backrest_seat_ahead_m, bridge_m=s.seat_gap_bridge_m,
         max_height_m=s.backrest_max_height_m, front_within_m=s.backrest_front_within_m)
@@ -424,8 +435,8 @@ def _backrest_origins(surface, default: tuple, agent, s: SittingSettings, a) -> 
 def _near_sitting(sc: affordance.TrialScore, a) -> bool:
     """A loose version of the correct-sitting test: the agent came to rest sitting-like on it."""
     rt, lt = sc.contacts[2:4]
-    return (rt > 0 and lt > 0 and affordance.back_touched(sc.contacts, a.contact_rule) and a.H_min_m < sc.H_m < a.H_max_m
-            and sc.L < 2 * a.L_thr and sc.J < 2 * a.J_thr)
+    return (rt > 0 and lt > 0 and affordance.back_touched(sc.contacts, a.contact_rule)
+            and a.H_min_m < sc.H_m < a.H_max_m and sc.L < 2 * a.L_thr and sc.J < 2 * a.J_thr)
 
 
 def _bound(top_m: float, n_trials: int) -> float:
@@ -463,7 +474,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
     for done, k in enumerate(order):
         if progress:
             progress("sitting trials (stable poses)", done, len(order))
-        if s.skip_low_poses and tops[k] + _TOP_SLACK_M <= a.H_min_m:
+        if s.skip_low_poses and too_low(tops[k], a):
             outcomes[k] = PoseOutcome(k, "skipped_low", tops[k])
             continue
         if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
@@ -472,8 +483,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         # The support test and the drop origin read the same raster: build it once per pose.
         surface = (support.pose_surface(obj, poses[k], cell_m=s.support_cell_m)
                    if s.skip_unsupported_poses or s.drop_origin != "obb_centre" else None)
-        if s.skip_unsupported_poses and not surface.supporting(
-                a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M).any():
+        if s.skip_unsupported_poses and not surface.supporting(*seat_window_m(a)).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
         if s.skip_narrow_poses:
@@ -483,8 +493,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
                 continue
         origin = (0.0, 0.0)
         if s.drop_origin != "obb_centre":
-            o = support.support_origin(surface, a.H_min_m - _TOP_SLACK_M, a.H_max_m + _TOP_SLACK_M,
-                                       bridge_m=s.seat_gap_bridge_m)
+            o = support.support_origin(surface, *seat_window_m(a), bridge_m=s.seat_gap_bridge_m)
             origin = (round(float(o[0]), 9), round(float(o[1]), 9))
         origins = [origin] * s.yaw_count
         if s.drop_origin == "backrest":
