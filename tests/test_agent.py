@@ -47,6 +47,26 @@ def test_standing_height_and_presit_extent():
     assert pts[:, 2].max() == pytest.approx(2.872, abs=1e-3)
 
 
+def test_standing_hip_height_is_hip_joints_above_the_soles():
+    pos, _ = A.forward_kinematics(np.zeros(18))
+    pts = A.shape_points(np.zeros(18), scale=1.0)
+    unit = pos[A.RIGHT_THIGH][2] - pts[:, 2].min()  # the thigh's frame sits at the hip joint
+    assert unit == pytest.approx(1.686184 + 0.80 + 0.62 + 0.20)  # thigh, calf offset, half length, radius
+    body = A.build_agent([0.5, 0.5, 0.9], AgentSettings(scaling="fixed", scale_at_ref=0.27))
+    assert body.standing_hip_height_m == pytest.approx(0.27 * unit)
+
+
+def test_presets_sit_no_higher_than_their_fixed_bodys_hips():
+    from chair_imagination import Settings
+
+    for name in ("fast", "faithful"):
+        s = Settings.preset(name)
+        body = A.build_agent([0.5, 0.5, 0.9], s.agent)
+        assert s.agent.scaling == "fixed"
+        assert s.affordance.H_max_m == pytest.approx(body.standing_hip_height_m, abs=0.005)
+    assert Settings().affordance.H_max_m == 1.3  # the paper's
+
+
 def test_presit_thighs_forward_and_horizontal():
     _, rot = A.forward_kinematics(A.C_PRE)
     thigh_dir = -rot[A.RIGHT_THIGH][:, 1]  # the thigh hangs along its -y axis

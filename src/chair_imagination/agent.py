@@ -246,6 +246,14 @@ class AgentModel:
         return self.scale * abs(next(j for j in JOINTS if j.name == "right_knee").origin[1])
 
     @property
+    def standing_hip_height_m(self) -> float:
+        """Height of the hip joints above the soles with the legs straight (m): the highest seat
+        this body can sit down on without climbing onto it."""
+        knee = next(j for j in JOINTS if j.name == "right_knee")
+        calf = next(spec for spec in LINKS if spec.name == "right_knee")
+        return self.scale * (abs(knee.origin[1]) + abs(calf.offset[1]) + calf.length / 2 + calf.radius)
+
+    @property
     def shoulder_width_m(self) -> float:
         """Across the upper arms at the shoulders (m): the room one sitter takes on a bench."""
         arm = next(spec for spec in LINKS if spec.name == "left_shoulder")

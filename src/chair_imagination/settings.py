@@ -587,7 +587,10 @@ class AffordanceSettings:
     J_thr, L_thr : float
         Correct sitting needs J < J_thr and L < L_thr (2.0 and 0.5).
     H_min_m, H_max_m : float
-        Sitting height window, absolute world height of the thigh contacts (0.1 m, 1.3 m).
+        Sitting height window, absolute world height of the thigh contacts (0.1 m, 1.3 m).  The
+        presets with the fixed-size body use its standing hip height as H_max_m (0.89 m): the
+        highest seat it can sit down on without climbing (the paper's 1.3 m is about the hip
+        height of its largest body).
     P_thr : int
         At least this many contact points (5).
     min_seat_depth_m : float
@@ -750,7 +753,9 @@ DEFAULT_PRESET = "fast"
 #: does not depend on the furniture), the seat-depth condition (thighs on a seat, not on a rail),
 #: drops over the seat where the OBB centre is over empty space (corner sofas), the candidate
 #: ranked by the height of its correct sittings only (not of where failed trials ended), an upper
-#: arm held from behind counted as back support on a seat at knee height, and the MuJoCo engine.
+#: arm held from behind counted as back support on a seat at knee height, no seat above the body's
+#: hips (it cannot sit down on a desk, counter or trolley top higher than that without climbing),
+#: and the MuJoCo engine.
 #: They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
@@ -758,7 +763,9 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     "stability": {"rest_poses": 8},
     "agent": {"scaling": "fixed", "scale_at_ref": 0.27},
     "sitting": {"drop_origin": "backrest", "backrest_max_height_m": 0.65, "backrest_front_within_m": 0.7},
-    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back"},
+    # H_max_m: the fixed-size body's standing hip height (AgentModel.standing_hip_height_m at
+    # scale 0.27); the paper's 1.3 m is about that of its largest body (scale 0.36).
+    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 
