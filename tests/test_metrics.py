@@ -81,9 +81,11 @@ def test_the_rule_is_written_with_the_settings_thresholds():
                         "sitting height 0.1 m < H < 1.3 m, and the head or chest and both thighs touch the object, "
                         "with at least 5 contact points on head, chest and thighs together.")
     assert lines[-1] == "It is a chair when N ≥ 1 and (S > 5 or N ≥ 4) and S > 0.1·N."
-    t = s.replace(decision={"S_thr": 7.5, "N_thr": 6}, affordance={"min_seat_depth_m": 0.02})
+    t = s.replace(decision={"S_thr": 7.5, "N_thr": 6}, affordance={"min_seat_depth_m": 0.02, "min_back_width_m": 0.15})
     lines = explain(t.affordance, t.decision)
     assert lines[-1] == "It is a chair when N ≥ 1 and (S > 7.5 or N ≥ 6) and S > 0.1·N."
     assert "at least 2 cm inside" in lines[0]
+    assert "what holds the back is at least 15 cm wide" in lines[0]
+    assert "wide" not in explain(s.affordance, s.decision)[0]
     r = Settings.preset("reference")
     assert explain(r.affordance, r.decision)[-1] == "It is a chair when N ≥ 1."

@@ -109,7 +109,7 @@ _RANGES: dict[str, dict[str, object]] = {
     },
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
-        **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m"), _non_negative),
+        **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m"), _non_negative),
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
@@ -613,6 +613,11 @@ class AffordanceSettings:
         chest, so on an upright backrest they meet it first and hold the chest off it.  The
         arms stand in for the back only in trials whose sitting height lies within
         ``arm_back_height_m``; elsewhere "back" is "paper".
+    min_back_width_m : float
+        When positive, a correct sitting also needs its back held by something at least this wide
+        (m): the width of the piece of the object at the head, chest or upper-arm contacts, at
+        their height (``backrest``), the widest of them.  A backrest, not a cart's corner pole
+        that the body happens to balance against.  0 (the paper): not checked.
     arm_back_height_m : (float, float)
         The sitting heights (m, exclusive) at which the "back" rule counts arms pushed forward as
         back support: a seat at knee height, from a short adult's (0.35 m) to the highest seat
@@ -653,6 +658,7 @@ class AffordanceSettings:
     arm_back_height_m: tuple[float, ...] = (0.35, 0.65)
     contact_margin_m: float = 0.0
     min_seat_depth_m: float = 0.0
+    min_back_width_m: float = 0.0
 
 
 @dataclass(frozen=True)

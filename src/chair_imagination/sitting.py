@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._proc import mp_context
-from . import affordance, support
+from . import affordance, backrest, support
 from . import agent as agent_mod
 from .settings import Settings, SittingSettings
 from .stability import R_from_euler, StablePose
@@ -90,6 +90,11 @@ class SittingTrial:
     facing_xy : (2,) float
         Horizontal unit direction from the hips to the knees at the end, in the pose frame: the
         way the body faces (NaN when the thighs are vertical).
+    back_width_m : float
+        The width of the piece of the object that the body's back contacts (head, chest, upper
+        arms held from behind) rest on, at their height, the widest over those contacts
+        (``backrest``): tens of centimetres on a backrest, a few on a pole.  NaN without back
+        contacts.
     """
 
     spec: TrialSpec
@@ -104,6 +109,7 @@ class SittingTrial:
     thigh_seat_depth_m: tuple = (float("nan"), float("nan"))
     seat_point_m: tuple = (float("nan"),) * 3
     facing_xy: tuple = (float("nan"),) * 2
+    back_width_m: float = float("nan")
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -225,9 +231,13 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     contacts = world.contacts(who, body)
     pos, _ = world.link_frames(who)
     forward = _forward_world(pos)
-    counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS) + tuple(
-        int(np.sum(contacts.pushes(k) @ forward >= _BACK_PUSH_COS))
-        for k in (agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM))
+    from_behind = [contacts.pushes(k) @ forward >= _BACK_PUSH_COS
+                   for k in (agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)]
+    counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS) + tuple(int(np.sum(b)) for b in from_behind)
+    back_pts = np.vstack([contacts.points(agent_mod.HEAD), contacts.points(agent_mod.CHEST)]
+                         + [contacts.points(k)[b] for k, b in zip((agent_mod.LEFT_UPPER_ARM,
+                                                                    agent_mod.RIGHT_UPPER_ARM), from_behind)])
+    back_width = backrest.back_support_width_m(obj, R_end, com_end, back_pts)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
     surface, depth = pose_seat_depth(obj, pose, spec.pose_index, settings)
@@ -247,7 +257,8 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
-                        thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing)
+                        thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing,
+                        back_width_m=back_width)
 
 
 def _hips_to_knees(link_pos_world: np.ndarray) -> np.ndarray:
@@ -449,7 +460,7 @@ def score_trials(trials, settings: Settings) -> list[affordance.TrialScore]:
     a = settings.affordance
     axes_ref = agent_mod.link_reference_axes(a.link_reference)
     return [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts, t.thigh_contact_z_m, a,
-                                   agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m) for t in trials]
+                                   agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m, t.back_width_m) for t in trials]
 
 
 def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: TrialRunner,
