@@ -24,6 +24,8 @@ __all__ = ["hull_surface_points", "support_width_m", "back_support_width_m"]
 _SPACING_M = 0.01
 _MAX_POINTS = 40000
 _CACHE: dict = {}
+#: Half the height of the cut through the object at a back contact (m).
+_SLAB_M = 0.05
 
 
 def hull_surface_points(obj) -> np.ndarray:
@@ -56,8 +58,8 @@ def support_width_m(surface_m: np.ndarray, at_m, *, slab_m: float = 0.05, reach_
     The object's points within ``slab_m`` of the contact's height and ``reach_m`` of it
     horizontally are rasterised from above (``cell_m``), pieces less than ``bridge_m`` apart (a
     chair's spindles or slats) are taken as one, and the width of the piece at (or nearest to) the
-    contact is returned: its extent along its own longest horizontal direction, so a backrest
-    reads as wide whichever way the body faces it.  0 where nothing is there.
+    contact is returned: its extent along its principal horizontal direction, so a backrest reads
+    as wide whichever way the body faces it.  0 where nothing is there.
     """
     from scipy import ndimage
 
@@ -92,5 +94,23 @@ def back_support_width_m(obj, R_world_obb, com_world_m, back_points_m: np.ndarra
     pts = np.asarray(back_points_m, float).reshape(-1, 3)
     if not len(pts):
         return float("nan")
-    surface = (hull_surface_points(obj) - obj.com_obb_m) @ np.asarray(R_world_obb).T + np.asarray(com_world_m)
-    return max(support_width_m(surface, p) for p in pts)
+    R = np.asarray(R_world_obb, float)
+    com = np.asarray(com_world_m, float)
+    local = _about_com(obj)
+    # Only the samples in the contacts' height slabs move to the world frame (most of the object
+    # is elsewhere): the trial's end costs a fraction of a millisecond, not several.
+    z = local @ R[2] + com[2]
+    near = (z > pts[:, 2].min() - _SLAB_M) & (z < pts[:, 2].max() + _SLAB_M)
+    surface = local[near] @ R.T + com
+    # Points of one link a few millimetres apart rest on the same piece: one measurement each 2 cm.
+    _, first = np.unique(np.floor(pts / 0.02).astype(np.int64), axis=0, return_index=True)
+    return max(support_width_m(surface, p, slab_m=_SLAB_M) for p in pts[np.sort(first)])
+
+
+def _about_com(obj) -> np.ndarray:
+    """:func:`hull_surface_points` relative to the object's COM (OBB axes), cached with them."""
+    pts = hull_surface_points(obj)
+    entry = _CACHE[id(obj)]
+    if len(entry) < 3:
+        _CACHE[id(obj)] = entry = (*entry, pts - obj.com_obb_m)
+    return entry[2]

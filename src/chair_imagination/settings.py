@@ -761,7 +761,7 @@ DEFAULT_PRESET = "fast"
 #: ranked by the height of its correct sittings only (not of where failed trials ended), an upper
 #: arm held from behind counted as back support on a seat at knee height, no seat above the body's
 #: hips (it cannot sit down on a desk, counter or trolley top higher than that without climbing),
-#: and the MuJoCo engine.
+#: a back held by something at least 15 cm wide (a backrest, not a post), and the MuJoCo engine.
 #: They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
@@ -771,7 +771,7 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     "sitting": {"drop_origin": "backrest", "backrest_max_height_m": 0.65, "backrest_front_within_m": 0.7},
     # H_max_m: the fixed-size body's standing hip height (AgentModel.standing_hip_height_m at
     # scale 0.27); the paper's 1.3 m is about that of its largest body (scale 0.36).
-    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89},
+    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 
