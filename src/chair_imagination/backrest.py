@@ -1,8 +1,8 @@
-"""How wide is what holds a sitting body's back?  The object's width behind a back contact.
+"""How wide is what holds a sitting body's back?  The object's width at a back contact.
 
 A backrest is a surface that a person leans on, not a post: a body that comes to rest with its
-chest against a cart's corner pole or a tap is balanced, not supported, and no one would call
-that thing a chair.  At the end of a trial the object's surface is sampled in a thin horizontal
+chest against a cart's corner pole is balanced, not supported, and no one would call that thing
+a chair.  At the end of a trial the object's surface is sampled in a thin horizontal
 slab at each back contact (head, chest, or an upper arm held from behind), and the width of the
 piece of the object the contact rests on is measured there: a chair's backrest is tens of
 centimetres wide, a pole a few.
