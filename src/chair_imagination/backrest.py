@@ -28,23 +28,29 @@ _CACHE: dict = {}
 _SLAB_M = 0.05
 
 
+def _samples(obj) -> tuple[np.ndarray, np.ndarray]:
+    """(points in the OBB frame, the same relative to the COM) of ``obj``'s hull surfaces, made
+    once for the last object seen in this process (checked by identity)."""
+    entry = _CACHE.get(id(obj))
+    if entry is None or entry[0]() is not obj:
+        mesh = trimesh.util.concatenate([trimesh.Trimesh(np.asarray(v, float), np.asarray(f), process=False)
+                                         for v, f in obj.hulls])
+        n = int(np.clip(mesh.area / _SPACING_M ** 2, 1000, _MAX_POINTS))
+        pts, _ = trimesh.sample.sample_surface(mesh, n, seed=0)
+        pts = np.asarray(pts, float)
+        _CACHE.clear()
+        entry = _CACHE[id(obj)] = (weakref.ref(obj), pts, pts - obj.com_obb_m)
+    return entry[1], entry[2]
+
+
 def hull_surface_points(obj) -> np.ndarray:
     """Points (n, 3) on the surfaces of ``obj``'s collision hulls, OBB frame, about one per
     square centimetre (at most 40 000), seeded: the same points on every call.  Cached for the
     last object seen in this process (checked by identity)."""
-    entry = _CACHE.get(id(obj))
-    if entry is not None and entry[0]() is obj:
-        return entry[1]
-    mesh = trimesh.util.concatenate([trimesh.Trimesh(np.asarray(v, float), np.asarray(f), process=False)
-                                     for v, f in obj.hulls])
-    n = int(np.clip(mesh.area / _SPACING_M ** 2, 1000, _MAX_POINTS))
-    pts, _ = trimesh.sample.sample_surface(mesh, n, seed=0)
-    _CACHE.clear()
-    _CACHE[id(obj)] = (weakref.ref(obj), np.asarray(pts, float))
-    return _CACHE[id(obj)][1]
+    return _samples(obj)[0]
 
 
-def support_width_m(surface_m: np.ndarray, at_m, *, slab_m: float = 0.05, reach_m: float = 0.3,
+def support_width_m(surface_m: np.ndarray, at_m, *, slab_m: float = _SLAB_M, reach_m: float = 0.3,
                     cell_m: float = 0.01, bridge_m: float = 0.08) -> float:
     """Width (m) of the part of the object that one contact point rests on, at its height.
 
@@ -96,7 +102,7 @@ def back_support_width_m(obj, R_world_obb, com_world_m, back_points_m: np.ndarra
         return float("nan")
     R = np.asarray(R_world_obb, float)
     com = np.asarray(com_world_m, float)
-    local = _about_com(obj)
+    local = _samples(obj)[1]
     # Only the samples in the contacts' height slabs move to the world frame (most of the object
     # is elsewhere): the trial's end costs a fraction of a millisecond, not several.
     z = local @ R[2] + com[2]
@@ -104,13 +110,4 @@ def back_support_width_m(obj, R_world_obb, com_world_m, back_points_m: np.ndarra
     surface = local[near] @ R.T + com
     # Points of one link a few millimetres apart rest on the same piece: one measurement each 2 cm.
     _, first = np.unique(np.floor(pts / 0.02).astype(np.int64), axis=0, return_index=True)
-    return max(support_width_m(surface, p, slab_m=_SLAB_M) for p in pts[np.sort(first)])
-
-
-def _about_com(obj) -> np.ndarray:
-    """:func:`hull_surface_points` relative to the object's COM (OBB axes), cached with them."""
-    pts = hull_surface_points(obj)
-    entry = _CACHE[id(obj)]
-    if len(entry) < 3:
-        _CACHE[id(obj)] = entry = (*entry, pts - obj.com_obb_m)
-    return entry[2]
+    return max(support_width_m(surface, p) for p in pts[np.sort(first)])

@@ -231,12 +231,11 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     contacts = world.contacts(who, body)
     pos, _ = world.link_frames(who)
     forward = _forward_world(pos)
-    from_behind = [contacts.pushes(k) @ forward >= _BACK_PUSH_COS
-                   for k in (agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)]
+    arms = (agent_mod.LEFT_UPPER_ARM, agent_mod.RIGHT_UPPER_ARM)
+    from_behind = [contacts.pushes(k) @ forward >= _BACK_PUSH_COS for k in arms]
     counts = tuple(contacts.count(k) for k in _CONTACT_LINK_IDS) + tuple(int(np.sum(b)) for b in from_behind)
     back_pts = np.vstack([contacts.points(agent_mod.HEAD), contacts.points(agent_mod.CHEST)]
-                         + [contacts.points(k)[b] for k, b in zip((agent_mod.LEFT_UPPER_ARM,
-                                                                    agent_mod.RIGHT_UPPER_ARM), from_behind)])
+                         + [contacts.points(k)[b] for k, b in zip(arms, from_behind)])
     back_width = backrest.back_support_width_m(obj, R_end, com_end, back_pts)
     thigh_z = tuple(float(contacts.points(k)[:, 2].mean()) if contacts.count(k) else float("nan")
                     for k in (agent_mod.RIGHT_THIGH, agent_mod.LEFT_THIGH))
