@@ -393,6 +393,18 @@ def test_vectorised_quaternion_to_matrix_matches_mujoco():
     assert np.abs(np.einsum("nij,nkj->nik", got, got) - np.eye(3)).max() < 1e-14
 
 
+def test_quaternion_to_matrix_is_scipys_to_the_bit():
+    # The settle test sums per-step changes of these matrices: the same bits as the scipy
+    # conversion used before keep every recorded verdict reproducible.
+    from scipy.spatial.transform import Rotation
+
+    from chair_imagination.physics.mujoco import _quats_to_mats
+
+    q = np.random.default_rng(4).normal(size=(5000, 4))
+    q[:100] *= 1e-3
+    assert np.array_equal(_quats_to_mats(q), Rotation.from_quat(q, scalar_first=True).as_matrix())
+
+
 @pytest.mark.parametrize("upper_arms", [True, False])
 def test_scored_axes_are_the_link_frames_axes(upper_arms):
     from chair_imagination.physics import World

@@ -19,6 +19,48 @@ def test_top_surface_of_a_box_is_its_top_face():
     assert np.isfinite(ts.height_m).sum() >= 0.9 * (0.4 / 0.02) * (0.6 / 0.02)
 
 
+def _top_surface_one_by_one(tri, cell_m):
+    """The rasteriser written plainly, a triangle at a time (the oracle of the vectorised one)."""
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    keep = (n[:, 2] > 1e-12) & (norm > 1e-15)
+    tri, nz = tri[keep], n[keep, 2] / norm[keep]
+    lo, hi = tri[:, :, :2].reshape(-1, 2).min(axis=0), tri[:, :, :2].reshape(-1, 2).max(axis=0)
+    nx, ny = (int(np.ceil((hi[k] - lo[k]) / cell_m)) + 1 for k in (0, 1))
+    height, normal = np.full((nx, ny), -np.inf), np.zeros((nx, ny))
+    for (a, b, c), tz in zip(tri, nz):
+        det = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
+        if abs(det) < 1e-18:
+            continue
+        for i in range(nx):
+            for j in range(ny):
+                px, py = lo[0] + cell_m * i, lo[1] + cell_m * j
+                l1 = ((b[1] - c[1]) * (px - c[0]) + (c[0] - b[0]) * (py - c[1])) / det
+                l2 = ((c[1] - a[1]) * (px - c[0]) + (a[0] - c[0]) * (py - c[1])) / det
+                l3 = 1.0 - l1 - l2
+                z = l1 * a[2] + l2 * b[2] + l3 * c[2]
+                if min(l1, l2, l3) >= -1e-9 and z > height[i, j]:
+                    height[i, j], normal[i, j] = z, tz
+    height[~np.isfinite(height)] = np.nan
+    return height, normal
+
+
+def test_top_surface_is_the_highest_triangle_per_cell_first_one_on_ties():
+    rng = np.random.default_rng(1)
+    for k in range(12):
+        tri = rng.normal(size=(int(rng.integers(1, 12)), 3, 3)) * 0.1
+        if k % 3 == 0:
+            tri[:, :, 2] = 0.3  # coplanar tops: ties, kept by the first triangle
+        if k % 3 == 1:
+            tri = np.round(tri, 2)  # shared edges and vertices on cell centres
+        down = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])[:, 2] < 0
+        tri[down[:-1].nonzero()[0]] = tri[down[:-1].nonzero()[0]][:, ::-1]  # up but the last: both kinds
+        ts = top_surface(tri, cell_m=0.02)
+        height, normal = _top_surface_one_by_one(tri, 0.02)
+        np.testing.assert_array_equal(ts.height_m, height)
+        np.testing.assert_array_equal(ts.normal_z, normal)
+
+
 def test_origin_stays_at_centre_over_a_seat():
     ts = top_surface(_box_tris([0.5, 0.5, 0.45], [0, 0, 0.225]))
     np.testing.assert_array_equal(support_origin(ts, 0.1, 1.3), [0.0, 0.0])

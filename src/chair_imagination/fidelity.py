@@ -249,7 +249,9 @@ def filled_share(hulls, maps: TopMaps, tol_m: float = 0.05) -> dict:
 def _voxel_downsample(points: np.ndarray, spacing_m: float) -> np.ndarray:
     """One point per cube of ``spacing_m`` (the first in the given order): deterministic."""
     key = np.floor((points - points.min(axis=0)) / spacing_m).astype(np.int64)
-    _, first = np.unique(key, axis=0, return_index=True)
+    # One integer per cube (row-major over the cube grid): np.unique on rows sorts far slower.
+    size = key.max(axis=0) + 1
+    _, first = np.unique((key[:, 0] * size[1] + key[:, 1]) * size[2] + key[:, 2], return_index=True)
     return points[np.sort(first)]
 
 

@@ -12,6 +12,7 @@ The pure functions (grid, settle test, equivalence, de-duplication) need no engi
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections import deque
@@ -84,8 +85,9 @@ class StablePose:
         """World +z expressed in the OBB frame (yaw-invariant description of the pose)."""
         return self.R_world_obb[2].copy()
 
-    @property
+    @functools.cached_property
     def roll_pitch(self) -> tuple[float, float]:
+        # Cached: every sitting trial asks for it, and the conversion goes through scipy.
         return roll_pitch(self.R_world_obb)
 
 

@@ -76,33 +76,60 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
     ny = int(np.ceil((hi[1] - lo[1]) / cell_m)) + 1
     height = np.full((nx, ny), -np.inf)
     normal = np.zeros((nx, ny))
-    for t, tz in zip(tri, nz):
-        (ax, ay, az), (bx, by, bz), (cx, cy, cz) = t
-        i0 = max(int(np.floor((min(ax, bx, cx) - lo[0]) / cell_m)), 0)
-        i1 = min(int(np.ceil((max(ax, bx, cx) - lo[0]) / cell_m)), nx - 1)
-        j0 = max(int(np.floor((min(ay, by, cy) - lo[1]) / cell_m)), 0)
-        j1 = min(int(np.ceil((max(ay, by, cy) - lo[1]) / cell_m)), ny - 1)
-        if i1 < i0 or j1 < j0:
-            continue
-        px = lo[0] + cell_m * np.arange(i0, i1 + 1)[:, None]
-        py = lo[1] + cell_m * np.arange(j0, j1 + 1)[None, :]
-        det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
-        if abs(det) < 1e-18:
-            continue
-        l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
-        l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
+    # Every triangle is scan-converted onto the cell centres of its bounding box at once (in
+    # chunks of a bounded number of cells); per cell the highest point wins, and among equal
+    # heights the first triangle (the order a one-by-one rasteriser would keep).
+    x, y = tri[:, :, 0], tri[:, :, 1]
+    i0 = np.maximum(np.floor((x.min(axis=1) - lo[0]) / cell_m).astype(np.int64), 0)
+    i1 = np.minimum(np.ceil((x.max(axis=1) - lo[0]) / cell_m).astype(np.int64), nx - 1)
+    j0 = np.maximum(np.floor((y.min(axis=1) - lo[1]) / cell_m).astype(np.int64), 0)
+    j1 = np.minimum(np.ceil((y.max(axis=1) - lo[1]) / cell_m).astype(np.int64), ny - 1)
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (tri[:, k].T for k in range(3))
+    det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+    ni, nj = i1 - i0 + 1, j1 - j0 + 1
+    cells = np.where((ni > 0) & (nj > 0) & (np.abs(det) >= 1e-18), ni * nj, 0)
+    won = []
+    for part in _chunks(cells, _RASTER_CHUNK_CELLS):
+        n = cells[part]
+        t = np.repeat(part, n)
+        r = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+        ii = i0[t] + r // nj[t]
+        jj = j0[t] + r % nj[t]
+        px = lo[0] + cell_m * ii
+        py = lo[1] + cell_m * jj
+        l1 = ((by[t] - cy[t]) * (px - cx[t]) + (cx[t] - bx[t]) * (py - cy[t])) / det[t]
+        l2 = ((cy[t] - ay[t]) * (px - cx[t]) + (ax[t] - cx[t]) * (py - cy[t])) / det[t]
         l3 = 1.0 - l1 - l2
-        inside = (l1 >= -1e-9) & (l2 >= -1e-9) & (l3 >= -1e-9)
-        if not inside.any():
-            continue
-        z = l1 * az + l2 * bz + l3 * cz
-        block = height[i0:i1 + 1, j0:j1 + 1]
-        nblock = normal[i0:i1 + 1, j0:j1 + 1]
-        better = inside & (z > block)
-        block[better] = z[better]
-        nblock[better] = tz
+        z = l1 * az[t] + l2 * bz[t] + l3 * cz[t]
+        keep = (l1 >= -1e-9) & (l2 >= -1e-9) & (l3 >= -1e-9) & (z > -np.inf)
+        won.append((ii[keep] * ny + jj[keep], z[keep], t[keep]))
+    if won:
+        c, z, t = (np.concatenate(v) for v in zip(*won))
+        order = np.lexsort((t, -z, c))
+        c, z, t = c[order], z[order], t[order]
+        first = np.r_[True, c[1:] != c[:-1]]
+        height.reshape(-1)[c[first]] = z[first]
+        normal.reshape(-1)[c[first]] = nz[t[first]]
     height[~np.isfinite(height)] = np.nan
     return TopSurface(float(lo[0]), float(lo[1]), cell_m, height, normal)
+
+
+#: Cells rasterised per chunk in :func:`top_surface` (bounds its memory to tens of MB).
+_RASTER_CHUNK_CELLS = 1 << 20
+
+
+def _chunks(sizes: np.ndarray, limit: int) -> list[np.ndarray]:
+    """Consecutive index ranges of ``sizes`` whose sums stay within ``limit`` (an element larger
+    than the limit is a chunk of its own)."""
+    out, start, total = [], 0, 0
+    for k, v in enumerate(sizes.tolist()):
+        if total and total + v > limit:
+            out.append(np.arange(start, k))
+            start, total = k, 0
+        total += v
+    if start < len(sizes):
+        out.append(np.arange(start, len(sizes)))
+    return out
 
 
 def support_origin(surface: TopSurface, lo_m: float, hi_m: float, depth_fraction: float = 0.8,
@@ -187,31 +214,27 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     at_default = int(own[0]) if len(own) else None  # index of the default's own cell among the seat cells
     base_h = h[ii, jj]
 
-    def look(grid, f, dist, fill):
-        """``grid`` at the seat cells shifted by ``dist`` along ``f`` (``fill`` off the map)."""
-        a = ii + np.rint(f[0] * dist / c).astype(int)
-        b = jj + np.rint(f[1] * dist / c).astype(int)
+    def look(grid, f, dists, fill, sel=slice(None)):
+        """``grid`` at the seat cells ``sel`` shifted by each of ``dists`` along ``f`` (``fill``
+        off the map): (len(dists), cells), all distances in one pass."""
+        d = np.asarray(dists, float)[:, None]
+        a = ii[sel] + np.rint(f[0] * d / c).astype(int)
+        b = jj[sel] + np.rint(f[1] * d / c).astype(int)
         ok = (a >= 0) & (a < nx) & (b >= 0) & (b < ny)
-        v = np.full(len(ii), fill, dtype=grid.dtype)
+        v = np.full(a.shape, fill, dtype=grid.dtype)
         v[ok] = grid[a[ok], b[ok]]
         return v
 
     behind_steps = np.arange(c, gap_m[1] + 1e-9, c)
     side_steps = np.arange(c, _HALF_SEAT_M + 1e-9, c)
     ahead_steps = np.arange(c, ahead_m + 1e-9, c)
+    edge_steps = np.arange(ahead_m + c, front_within_m + 1e-9, c)
     for f in np.asarray(facings, float):
-        near = np.zeros(len(ii), bool)   # a rise closer than gap_m[0]: no room for the pelvis
-        back = np.zeros(len(ii), bool)
-        for dist in behind_steps:
-            rises = look(h, -f, dist, -np.inf) >= base_h + rise_m
-            if dist < gap_m[0]:
-                near |= rises
-            else:
-                back |= rises
-        front = np.ones(len(ii), bool)
-        for dist in ahead_steps:
-            level = np.abs(look(h, f, dist, -np.inf) - base_h) < 0.03
-            front &= look(seat, f, dist, False) | level
+        rises = look(h, -f, behind_steps, -np.inf) >= base_h + rise_m
+        near = rises[behind_steps < gap_m[0]].any(axis=0)  # a rise this close: no room for the pelvis
+        back = rises[behind_steps >= gap_m[0]].any(axis=0)
+        level = np.abs(look(h, f, ahead_steps, -np.inf) - base_h) < 0.03
+        front = (look(seat, f, ahead_steps, False) | level).all(axis=0)
         good = back & ~near & front
         if front_within_m > 0:
             # Straight ahead and 30° to either side: the edge runs across the body's front (a
@@ -219,24 +242,21 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
             for turn in (-_FRONT_CONE_RAD, 0.0, _FRONT_CONE_RAD):
                 cos, sin = np.cos(turn), np.sin(turn)
                 ray = np.array([f[0] * cos - f[1] * sin, f[0] * sin + f[1] * cos])
-                edge = np.zeros(len(ii), bool)
-                for dist in np.arange(ahead_m + c, front_within_m + 1e-9, c):
-                    edge |= look(h, ray, dist, -np.inf) <= base_h - _FRONT_DROP_M
-                good &= edge
+                g = np.flatnonzero(good)
+                good[g] = (look(h, ray, edge_steps, -np.inf, g) <= base_h[g] - _FRONT_DROP_M).any(axis=0)
         if not good.any():
             out.append(None)
             continue
-        # Room to either side: seat cells across f, up to half a seat's width.
+        # Room to either side of the qualifying cells: seat cells across f, up to half a seat's
+        # width.
         side = np.array([-f[1], f[0]])
-        room = np.full(len(ii), np.inf)
+        g = np.flatnonzero(good)
+        room = np.full(len(g), np.inf)
         for sgn in (-1.0, 1.0):
-            free = np.ones(len(ii), bool)
-            reach = np.zeros(len(ii))
-            for dist in side_steps:
-                free &= look(seat, sgn * side, dist, False)
-                reach = np.where(free, dist, reach)
-            room = np.minimum(room, reach)
-        good &= room >= 0.8 * float(room[good].max())
+            free = np.logical_and.accumulate(look(seat, sgn * side, side_steps, False, g), axis=0)
+            n_free = free.sum(axis=0)
+            room = np.minimum(room, np.where(n_free > 0, side_steps[np.maximum(n_free - 1, 0)], 0.0))
+        good[g] = room >= 0.8 * float(room.max())
         if at_default is not None and good[at_default]:
             # The default's own cell qualifies: keep the default itself, not its cell's centre
             # (an ordinary chair keeps the paper's trials exactly).
