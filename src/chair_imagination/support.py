@@ -114,8 +114,8 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
     return TopSurface(float(lo[0]), float(lo[1]), cell_m, height, normal)
 
 
-#: Cells rasterised per chunk in :func:`top_surface` (bounds its memory to tens of MB).
-_RASTER_CHUNK_CELLS = 1 << 20
+#: Cells rasterised per chunk in :func:`top_surface` (bounds its memory to a few tens of MB).
+_RASTER_CHUNK_CELLS = 1 << 18
 
 
 def _chunks(sizes: np.ndarray, limit: int) -> list[np.ndarray]:
