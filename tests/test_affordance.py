@@ -46,6 +46,17 @@ def test_link_score():
     assert L == pytest.approx((1 - math.cos(tilt)) + 3 * 0.5 * 1.0)
 
 
+def test_one_trials_link_score_is_the_batch_score_to_the_bit():
+    # The sitting loop's tumble check uses the one-trial function; recorded verdicts used the
+    # batch one.
+    ref = link_reference_axes("key_configuration")
+    axes = np.random.default_rng(5).normal(size=(2000, 4, 3))
+    axes /= np.linalg.norm(axes, axis=2, keepdims=True)
+    batch = aff.link_scores(axes, ref, S.link_weights, S.link_threefold)
+    one = [aff.link_score(a, ref, S.link_weights, S.link_threefold) for a in axes]
+    assert np.array_equal(np.array(one), batch)
+
+
 def test_key_configuration_references_match_method_sheet():
     key = link_reference_axes("key_configuration")
     ref = link_reference_axes("reference")

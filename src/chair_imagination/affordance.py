@@ -205,8 +205,11 @@ def joint_score(q_res: ArrayLike, q_key: ArrayLike, weights: ArrayLike, lo: Arra
 
 
 def link_score(axes_res: ArrayLike, axes_ref: ArrayLike, weights: ArrayLike, threefold: float) -> float:
-    """L of one trial; ``axes_res`` (4, 3) (see :func:`link_scores`)."""
-    return float(link_scores(np.asarray(axes_res, float)[None], axes_ref, weights, threefold)[0])
+    """L of one trial; ``axes_res`` (4, 3) (see :func:`link_scores`, which it equals to the bit:
+    the four terms are summed in the same order).  Written for one trial because the sitting
+    loop's tumble check calls it every few steps."""
+    terms = (1.0 - np.einsum("ij,ij->i", np.asarray(axes_res, float), np.asarray(axes_ref, float))).tolist()
+    return float(sum((3.0 * w if t > threefold else w) * t for t, w in zip(terms, np.asarray(weights, float).tolist())))
 
 
 def sitting_height(right_thigh_z_m: float | None, left_thigh_z_m: float | None) -> float:

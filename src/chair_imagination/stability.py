@@ -253,7 +253,7 @@ def _run_drop(world, body: int, s: StabilitySettings, grid_index, rng) -> DropRe
 
 #: Steps recorded per call in an early-stopping drop: larger chunks mean fewer calls but more
 #: steps simulated past the settling checkpoint (half a chunk per drop on average).
-_DROP_CHUNK_STEPS = 24
+_DROP_CHUNK_STEPS = 48
 
 
 def _increments(pos: np.ndarray, rot: np.ndarray, metric: str) -> tuple[np.ndarray, np.ndarray]:
