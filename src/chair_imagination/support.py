@@ -115,7 +115,7 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
 
 
 #: Cells rasterised per chunk in :func:`top_surface` (bounds its memory to a few tens of MB).
-_RASTER_CHUNK_CELLS = 1 << 18
+_RASTER_CHUNK_CELLS = 1 << 16
 
 
 def _chunks(sizes: np.ndarray, limit: int) -> list[np.ndarray]:
