@@ -61,6 +61,16 @@ def test_top_surface_is_the_highest_triangle_per_cell_first_one_on_ties():
         np.testing.assert_array_equal(ts.normal_z, normal)
 
 
+def test_top_surface_of_triangles_between_cell_centres_is_empty():
+    # Up-facing triangles too small to cover any cell centre: no height anywhere, no error.
+    # The raster's first cell centre is the triangles' lowest x and y, which no vertex has.
+    tri = np.array([[[0.0, 0.003, 0.5], [0.004, 0.0, 0.5], [0.004, 0.004, 0.5]]])
+    ts = top_surface(tri, cell_m=0.02)
+    assert not np.isfinite(ts.height_m).any()
+    height, _ = _top_surface_one_by_one(tri, 0.02)
+    np.testing.assert_array_equal(ts.height_m, height)
+
+
 def test_origin_stays_at_centre_over_a_seat():
     ts = top_surface(_box_tris([0.5, 0.5, 0.45], [0, 0, 0.225]))
     np.testing.assert_array_equal(support_origin(ts, 0.1, 1.3), [0.0, 0.0])

@@ -107,7 +107,8 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
         c, z, t = (np.concatenate(v) for v in zip(*won))
         order = np.lexsort((t, -z, c))
         c, z, t = c[order], z[order], t[order]
-        first = np.r_[True, c[1:] != c[:-1]]
+        first = np.ones(len(c), bool)  # the first of each cell's run (none where nothing covers a cell)
+        first[1:] = c[1:] != c[:-1]
         height.reshape(-1)[c[first]] = z[first]
         normal.reshape(-1)[c[first]] = nz[t[first]]
     height[~np.isfinite(height)] = np.nan
