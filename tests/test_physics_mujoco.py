@@ -405,6 +405,23 @@ def test_quaternion_to_matrix_is_scipys_to_the_bit():
     assert np.array_equal(_quats_to_mats(q), Rotation.from_quat(q, scalar_first=True).as_matrix())
 
 
+def test_joint_rotation_is_scipys_to_the_bit():
+    # Every trial's recorded link frames go through it; the same bits as scipy keep recorded
+    # verdicts reproducible.
+    from scipy.spatial.transform import Rotation
+
+    from chair_imagination import agent as agent_mod
+    from chair_imagination.physics.mujoco.model import _axis_rot
+
+    rng = np.random.default_rng(6)
+    angles = np.concatenate([rng.uniform(-4.0, 4.0, 300), rng.uniform(-2e-3, 2e-3, 100), [0.0, 1e-3, -1e-3]])
+    for axis in {tuple(j.axis) for j in agent_mod.JOINTS} | {(0.6, 0.0, 0.8)}:
+        for a in angles:
+            want = Rotation.from_rotvec(np.asarray(axis, float) * a).as_matrix()
+            assert np.array_equal(_axis_rot(axis, float(a)), want), (axis, a)
+            assert np.array_equal(_axis_rot(axis, np.float64(a)), want), (axis, a)
+
+
 @pytest.mark.parametrize("upper_arms", [True, False])
 def test_scored_axes_are_the_link_frames_axes(upper_arms):
     from chair_imagination.physics import World

@@ -117,8 +117,25 @@ def _quat_wxyz(R: np.ndarray) -> np.ndarray:
 
 
 def _axis_rot(axis, angle: float) -> np.ndarray:
-    """Rotation matrix (3, 3) of ``angle`` rad about a unit ``axis`` (3,)."""
-    return Rotation.from_rotvec(np.asarray(axis, float) * angle).as_matrix()
+    """Rotation matrix (3, 3) of ``angle`` rad about a unit ``axis`` (3,).
+
+    ``Rotation.from_rotvec(axis * angle).as_matrix()`` written out with scipy's own steps (the
+    quaternion of the rotation vector, its series below 1e-3 rad, no renormalisation), so the
+    matrices are the same to the bit (tests check it): every trial's end state reads the link
+    frames through this, and scipy's per-call overhead was most of the cost."""
+    rx, ry, rz = (float(v) * angle for v in np.asarray(axis, float))
+    a = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if a <= 1e-3:
+        a2 = a * a
+        scale = 0.5 - a2 / 48 + a2 * a2 / 3840
+    else:
+        scale = math.sin(a / 2) / a
+    x, y, z, w = rx * scale, ry * scale, rz * scale, math.cos(a / 2)
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+                     [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+                     [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
 
 
 def _combine_inertia(parts):
