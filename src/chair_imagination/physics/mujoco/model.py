@@ -11,7 +11,6 @@ import math
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ... import agent as agent_mod
 
