@@ -84,29 +84,27 @@ _SCORED_ROWS = np.arange(len(agent_mod.SCORED_LINKS))
 _SCORED_AXES = np.array([axis for _, axis in agent_mod.SCORED_LINKS], np.int64)
 
 
+def _rotation_rows(x, y, z, w) -> tuple:
+    """The rows of the rotation matrix of the quaternion (x, y, z, w), taken as it is (no
+    normalisation), in scipy's ``as_matrix`` operation order: floats for one quaternion, arrays
+    (n,) for many."""
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return ((x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)),
+            (2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)),
+            (2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2))
+
+
 def _quats_to_mats(quat_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrices (n, 3, 3) of quaternions (n, 4) in MuJoCo's (w, x, y, z) order,
     normalised first (as ``mju_quat2Mat``).  Vectorised: the drop loop converts every recorded
     step.  Written out rather than through ``scipy.spatial.transform.Rotation``, whose per-call
-    overhead was most of the cost for the drop loop's ~24 quaternions, with scipy's own operation
+    overhead was most of the cost for a drop chunk's few dozen quaternions, with scipy's own operation
     order so that the matrices are the same to the last bit (tests check it)."""
     q = np.asarray(quat_wxyz, float).reshape(-1, 4)
     w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     norm = np.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
-    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
-    m = np.empty((len(q), 3, 3))
-    m[:, 0, 0] = x2 - y2 - z2 + w2
-    m[:, 1, 0] = 2 * (xy + zw)
-    m[:, 2, 0] = 2 * (xz - yw)
-    m[:, 0, 1] = 2 * (xy - zw)
-    m[:, 1, 1] = -x2 + y2 - z2 + w2
-    m[:, 2, 1] = 2 * (yz + xw)
-    m[:, 0, 2] = 2 * (xz + yw)
-    m[:, 1, 2] = 2 * (yz - xw)
-    m[:, 2, 2] = -x2 - y2 + z2 + w2
-    return m
+    return np.ascontiguousarray(np.moveaxis(np.array(_rotation_rows(x / norm, y / norm, z / norm, w / norm)), -1, 0))
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
@@ -129,12 +127,7 @@ def _axis_rot(axis, angle: float) -> np.ndarray:
         scale = 0.5 - a2 / 48 + a2 * a2 / 3840
     else:
         scale = math.sin(a / 2) / a
-    x, y, z, w = rx * scale, ry * scale, rz * scale, math.cos(a / 2)
-    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
-    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
-    return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
-                     [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
-                     [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+    return np.array(_rotation_rows(rx * scale, ry * scale, rz * scale, math.cos(a / 2)))
 
 
 def _combine_inertia(parts):
