@@ -103,7 +103,7 @@ _RANGES: dict[str, dict[str, object]] = {
         **dict.fromkeys(("time_step_s", "gravity_mps2", "settle_base_speed_mps", "settle_joint_speed_rad_s",
                          "seat_depth_cell_m", "support_cell_m"), _positive),
         "check_every_steps": _at_least_one, "seat_gap_bridge_m": _non_negative,
-        **dict.fromkeys(("tumbled_link_score", "sit_offset_fraction", "drop_height_m", "backrest_rise_m", "backrest_seat_ahead_m",
+        **dict.fromkeys(("tumbled_link_score", "sit_offset_fraction", "drop_height_m", "drop_clearance_m", "backrest_rise_m", "backrest_seat_ahead_m",
                          "backrest_max_height_m", "backrest_front_within_m",
                          "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps"), _non_negative),
     },
@@ -433,6 +433,14 @@ class SittingSettings:
         L_sit as a fraction of the smallest OBB extent (0.1).
     drop_height_m : float
         The agent's base is released this far above the object's top (15 cm, not scaled).
+    drop_height_rule : {"top", "clearance"}
+        "top" (paper): the base at ``drop_height_m`` above the object's highest point, wherever
+        the body is.  "clearance": as low as the body's shapes (in the pre-sitting
+        configuration) clear the object's top surface beneath them by ``drop_clearance_m``,
+        and never higher than "top": a body is lowered onto a seat in front of a tall back, not
+        dropped from above the back.
+    drop_clearance_m : float
+        Gap between the body's lowest shape and the top surface beneath it under "clearance".
     drop_origin : {"obb_centre", "support", "backrest"}
         Where the three drop positions start (at yaw 0, before turning with the object).
         "obb_centre" (paper): the OBB centre.  "support": the OBB centre when it is over an
@@ -533,6 +541,8 @@ class SittingSettings:
     position_count: int = 3
     sit_offset_fraction: float = 0.1
     drop_height_m: float = 0.15
+    drop_height_rule: Literal["top", "clearance"] = "top"
+    drop_clearance_m: float = 0.05
     drop_origin: Literal["obb_centre", "support", "backrest"] = "obb_centre"
     backrest_rise_m: float = 0.25
     backrest_gap_m: tuple[float, ...] = (0.10, 0.25)

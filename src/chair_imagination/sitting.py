@@ -42,7 +42,9 @@ class TrialSpec:
     """Which trial: stable pose index, yaw index (γ = k·2π/yaw_count), drop position index.
 
     ``origin_xy`` is the drop origin at yaw 0 relative to the OBB centre (metres; (0, 0) is the
-    paper's; see ``SittingSettings.drop_origin``).  ``posture``: "sit" (the paper's trial: C_pre
+    paper's; see ``SittingSettings.drop_origin``).  ``base_height_m``: the agent's release height
+    (world z of its base), None for the paper's (``drop_height_m`` above the object's top; see
+    ``SittingSettings.drop_height_rule``).  ``posture``: "sit" (the paper's trial: C_pre
     with the agent's motors) or "perch" (C_perch, trunk and thighs held: the backless-seat test of
     :mod:`chair_imagination.seats`).
     """
@@ -52,6 +54,7 @@ class TrialSpec:
     position_index: int
     origin_xy: tuple = (0.0, 0.0)
     posture: str = "sit"
+    base_height_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -131,7 +134,7 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     com_position_m : (3,) float
         The OBB centre lies on the world z axis; the COM at the pose's resting height.
     agent_base_m : (3,) float
-        (position_index·L_sit, 0, top + drop_height).
+        (position_index·L_sit, 0, top + drop_height), or ``spec.base_height_m`` high.
     """
     roll, pitch = pose.roll_pitch
     gamma = yaw_of(spec.yaw_index, s)
@@ -140,7 +143,8 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     com = np.array([com_xy[0], com_xy[1], pose.com_height_m])
     top = top_height_m(obj, R, pose.com_height_m)
     l_sit = s.sit_offset_fraction * float(np.min(obj.extents_m))
-    base = np.array([spec.position_index * l_sit, 0.0, top + s.drop_height_m])
+    z = top + s.drop_height_m if spec.base_height_m is None else float(spec.base_height_m)
+    base = np.array([spec.position_index * l_sit, 0.0, z])
     ox, oy = spec.origin_xy
     if ox or oy:
         c, si = np.cos(gamma), np.sin(gamma)
@@ -149,6 +153,77 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
 
 
 _BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
+
+#: Spacing (m) of the points sampled along a body shape's axis for the release clearance.
+_CLEARANCE_SAMPLE_M = 0.02
+
+
+def _body_underside(scale: float, upper_arms: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Points under the body's shapes in the pre-sitting configuration, base at the origin,
+    facing +x: horizontal offsets (k, 2) m and the height (k,) m of the shape's bottom there
+    (axis point minus radius, over a cross of the radius around each axis point)."""
+    key = (round(float(scale), 12), bool(upper_arms))
+    got = _UNDERSIDES.get(key)
+    if got is not None:
+        return got
+    pos, rot = agent_mod.forward_kinematics(agent_mod.C_PRE, scale=scale, base_euler=agent_mod.BASE_EULER)
+    link_of = {j.child: i for i, j in enumerate(agent_mod.JOINTS)}
+    ring = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    xy, z = [], []
+    for spec in agent_mod.LINKS:
+        if spec.shape == "none" or spec.name not in link_of:
+            continue
+        if not upper_arms and spec.name in ("left_shoulder", "right_shoulder"):
+            continue
+        i = link_of[spec.name]
+        c = pos[i] + rot[i] @ (np.asarray(spec.offset) * scale)
+        r = spec.radius * scale
+        if spec.shape == "capsule":
+            half = 0.5 * spec.length * scale * rot[i][:, 1]
+            n = max(2, int(math.ceil(2 * np.linalg.norm(half) / _CLEARANCE_SAMPLE_M)) + 1)
+            axis = c + np.linspace(-1.0, 1.0, n)[:, None] * half
+        else:
+            axis = c[None, :]
+        for a in axis:
+            xy.append(a[:2] + r * ring)
+            z.append(np.full(len(ring), a[2] - r))
+    got = (np.concatenate(xy), np.concatenate(z))
+    _UNDERSIDES[key] = got
+    return got
+
+
+_UNDERSIDES: dict = {}
+
+
+def clearance_base_heights_m(surface, agent, origins_xy, top_m: float, l_sit_m: float,
+                             s: SittingSettings) -> np.ndarray:
+    """Release heights (yaw_count, position_count) of the agent's base under
+    ``drop_height_rule = "clearance"``: the lowest at which every sampled point of the body's
+    underside in the pre-sitting configuration is ``drop_clearance_m`` above the top surface
+    beneath it (the highest cell within one cell, the floor where no hull is), and at most the
+    paper's ``top_m + drop_height_m``.
+
+    ``surface`` is the pose's top surface (pose frame, yaw removed), ``origins_xy`` the drop
+    origin of each yaw (pose frame, metres), ``l_sit_m`` the spacing of the drop positions.
+    """
+    from scipy.ndimage import maximum_filter
+
+    off_xy, low_z = _body_underside(agent.scale, agent.settings.upper_arms)
+    h = np.where(np.isfinite(surface.height_m), surface.height_m, 0.0)
+    h = np.maximum(maximum_filter(h, size=3, mode="constant", cval=0.0), 0.0)
+    cap = top_m + s.drop_height_m
+    out = np.empty((s.yaw_count, s.position_count))
+    for y in range(s.yaw_count):
+        g = yaw_of(y, s)
+        c, si = math.cos(g), math.sin(g)
+        for p in range(s.position_count):
+            w = off_xy + np.array([p * l_sit_m, 0.0])  # world frame, relative to the OBB centre's axis
+            # The object is turned by the yaw in the world: undo it to read the pose-frame raster.
+            q = np.column_stack([c * w[:, 0] + si * w[:, 1], -si * w[:, 0] + c * w[:, 1]]) + np.asarray(origins_xy[y])
+            under = support.lookup(surface, h, q)
+            need = float(np.max(np.where(np.isfinite(under), under, 0.0) - low_z)) + s.drop_clearance_m
+            out[y, p] = round(min(cap, need), 9)
+    return out
 
 
 def run_trial(world, obj, pose: StablePose, agent, spec: TrialSpec, settings: Settings,
@@ -492,7 +567,8 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             continue
         # The support test and the drop origin read the same raster: build it once per pose.
         surface = (support.pose_surface(obj, poses[k], cell_m=s.support_cell_m)
-                   if s.skip_unsupported_poses or s.drop_origin != "obb_centre" else None)
+                   if s.skip_unsupported_poses or s.drop_origin != "obb_centre" or s.drop_height_rule != "top"
+                   else None)
         if s.skip_unsupported_poses and not surface.supporting(*seat_window_m(a)).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
             continue
@@ -508,13 +584,19 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
         origins = [origin] * s.yaw_count
         if s.drop_origin == "backrest":
             origins = _backrest_origins(surface, origin, agent, s, a)
+        heights = None
+        if s.drop_height_rule == "clearance":
+            heights = clearance_base_heights_m(surface, agent, origins, tops[k],
+                                               s.sit_offset_fraction * float(np.min(obj.extents_m)), s)
         trials, scores = [], []
         status = "evaluated"
         # Chunks of one trial per yaw, cycling the drop position with the yaw (chunk c runs yaw
         # y at position (y + c) mod P), so each chunk samples every yaw and every position; the
         # futility stop decides between whole chunks: the same decision for any worker count.
         for j in range(s.position_count):
-            chunk = [TrialSpec(k, y, (y + j) % s.position_count, origins[y]) for y in range(s.yaw_count)]
+            chunk = [TrialSpec(k, y, (y + j) % s.position_count, origins[y],
+                               base_height_m=None if heights is None else float(heights[y, (y + j) % s.position_count]))
+                     for y in range(s.yaw_count)]
             got = runner.run(chunk)
             trials += got
             scores += score_trials(got, settings)
