@@ -29,7 +29,7 @@ from .settings import AgentSettings
 __all__ = [
     "JOINT_NAMES", "LINK_NAMES", "LINKS", "JOINTS", "LinkSpec", "JointSpec",
     "C_PRE", "C_KEY", "HEAD", "CHEST", "ROOT", "RIGHT_THIGH", "LEFT_THIGH",
-    "LEFT_UPPER_ARM", "RIGHT_UPPER_ARM", "SCORED_LINKS", "BASE_EULER",
+    "LEFT_UPPER_ARM", "RIGHT_UPPER_ARM", "SCORED_LINKS", "BASE_EULER", "collision_shapes",
     "AgentModel", "agent_scale", "build_agent", "forward_kinematics",
 ]
 
@@ -400,12 +400,13 @@ def _compute_link_reference_axes(kind: str) -> np.ndarray:
     return np.stack([rot[link][:, axis] for link, axis in SCORED_LINKS])
 
 
-def shape_points(q, *, scale: float, base_position=(0.0, 0.0, 0.0), base_euler=BASE_EULER,
-                 upper_arms: bool = True) -> np.ndarray:
-    """Extreme points of every collision shape (for bounding-height queries), world frame."""
+def collision_shapes(q, *, scale: float, base_position=(0.0, 0.0, 0.0), base_euler=BASE_EULER,
+                     upper_arms: bool = True) -> list[tuple[np.ndarray, np.ndarray | None, float]]:
+    """Every collision shape for joint vector ``q``, world frame: (centre (3,) m, half axis (3,) m
+    of a capsule or None for a sphere, radius m), in ``LINKS`` order."""
     pos, rot = forward_kinematics(q, scale=scale, base_position=base_position, base_euler=base_euler)
     link_of = {j.child: i for i, j in enumerate(JOINTS)}
-    pts = []
+    shapes = []
     for spec in LINKS:
         if spec.shape == "none" or spec.name not in link_of:
             continue
@@ -413,11 +414,17 @@ def shape_points(q, *, scale: float, base_position=(0.0, 0.0, 0.0), base_euler=B
             continue
         i = link_of[spec.name]
         c = pos[i] + rot[i] @ (np.asarray(spec.offset) * scale)
-        r = spec.radius * scale
-        ends = [c]
-        if spec.shape == "capsule":
-            half = 0.5 * spec.length * scale * rot[i][:, 1]
-            ends = [c - half, c + half]
-        for e in ends:
+        half = 0.5 * spec.length * scale * rot[i][:, 1] if spec.shape == "capsule" else None
+        shapes.append((c, half, spec.radius * scale))
+    return shapes
+
+
+def shape_points(q, *, scale: float, base_position=(0.0, 0.0, 0.0), base_euler=BASE_EULER,
+                 upper_arms: bool = True) -> np.ndarray:
+    """Extreme points of every collision shape (for bounding-height queries), world frame."""
+    pts = []
+    for c, half, r in collision_shapes(q, scale=scale, base_position=base_position, base_euler=base_euler,
+                                       upper_arms=upper_arms):
+        for e in ([c] if half is None else [c - half, c + half]):
             pts.extend([e + d * r for d in np.vstack([np.eye(3), -np.eye(3)])])
     return np.asarray(pts)

@@ -166,24 +166,14 @@ def _body_underside(scale: float, upper_arms: bool) -> tuple[np.ndarray, np.ndar
     got = _UNDERSIDES.get(key)
     if got is not None:
         return got
-    pos, rot = agent_mod.forward_kinematics(agent_mod.C_PRE, scale=scale, base_euler=agent_mod.BASE_EULER)
-    link_of = {j.child: i for i, j in enumerate(agent_mod.JOINTS)}
     ring = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
     xy, z = [], []
-    for spec in agent_mod.LINKS:
-        if spec.shape == "none" or spec.name not in link_of:
-            continue
-        if not upper_arms and spec.name in ("left_shoulder", "right_shoulder"):
-            continue
-        i = link_of[spec.name]
-        c = pos[i] + rot[i] @ (np.asarray(spec.offset) * scale)
-        r = spec.radius * scale
-        if spec.shape == "capsule":
-            half = 0.5 * spec.length * scale * rot[i][:, 1]
+    for c, half, r in agent_mod.collision_shapes(agent_mod.C_PRE, scale=scale, upper_arms=upper_arms):
+        if half is None:
+            axis = c[None, :]
+        else:
             n = max(2, int(math.ceil(2 * np.linalg.norm(half) / _CLEARANCE_SAMPLE_M)) + 1)
             axis = c + np.linspace(-1.0, 1.0, n)[:, None] * half
-        else:
-            axis = c[None, :]
         for a in axis:
             xy.append(a[:2] + r * ring)
             z.append(np.full(len(ring), a[2] - r))
