@@ -438,7 +438,8 @@ class SittingSettings:
         the body is.  "clearance": as low as the body's shapes (in the pre-sitting
         configuration) clear the object's top surface beneath them by ``drop_clearance_m``,
         and never higher than "top": a body is lowered onto a seat in front of a tall back, not
-        dropped from above the back.
+        dropped from above the back.  It places the trials of the functional-pose search; the
+        probes for a chair's other seats (``seats``) keep the paper's release.
     drop_clearance_m : float
         Gap between the body's lowest shape and the top surface beneath it under "clearance".
     drop_origin : {"obb_centre", "support", "backrest"}
