@@ -17,7 +17,7 @@ from shapes import box_object
 # is 0.076 - 0.097 = -0.021 m, the thighs (radius 0.0594) lie at z = 0 from x = 0.065 to 0.389 m,
 # the calves slope down to x = 0.726 m, z = -0.271 m (radius 0.054): the lowest point, -0.325 m
 # (the forward kinematics' values, rounded to the millimetre).
-PELVIS_BOTTOM, THIGH_BOTTOM, FOOT_BOTTOM = 0.076 - 0.36 * 0.27, -0.22 * 0.27, -0.271 - 0.20 * 0.27
+THIGH_BOTTOM, FOOT_BOTTOM = -0.22 * 0.27, -0.271 - 0.20 * 0.27
 
 
 def _surface(heights, cell_m=0.02, x0=-1.0, y0=-1.0):
@@ -65,8 +65,8 @@ def test_on_a_seat_the_thighs_clear_it_and_the_calves_hang_in_front():
 
 def test_a_tall_back_behind_the_body_lowers_nothing_it_does_not_overhang():
     # A back 0.9 m high from x = -0.5 to -0.3 m behind that seat: the reclined head reaches back
-    # to x = -0.244 m (one raster cell short of it), so the thighs still decide, far below the
-    # paper's release at 0.9 + 0.15 m.
+    # to x = -0.244 m, short of it even with the one-cell margin (-0.28 m), so the thighs still
+    # decide, far below the paper's release at 0.9 + 0.15 m.
     chair = _surface(lambda x, y: np.where(np.abs(x) <= 0.3, 0.45, np.where((x >= -0.5) & (x < -0.3), 0.9, np.nan)))
     h = _heights(chair, top_m=0.9)
     assert h[0, 0] == pytest.approx(0.45 - THIGH_BOTTOM + 0.05, abs=1e-6)
