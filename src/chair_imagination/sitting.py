@@ -16,6 +16,7 @@ import math
 import weakref
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -125,6 +126,11 @@ def top_height_m(obj, R_world_obb: np.ndarray, com_height_m: float) -> float:
     return float(com_height_m + pts[:, 2].max())
 
 
+def sit_spacing_m(obj, s: SittingSettings) -> float:
+    """L_sit: the spacing (m) of the drop positions along +x, a fraction of the smallest OBB extent."""
+    return s.sit_offset_fraction * float(np.min(obj.extents_m))
+
+
 def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     """Object orientation and COM position, and the agent's base position, of one trial.
 
@@ -142,7 +148,7 @@ def trial_placement(obj, pose: StablePose, spec: TrialSpec, s: SittingSettings):
     com_xy = (R @ obj.com_obb_m)[:2]
     com = np.array([com_xy[0], com_xy[1], pose.com_height_m])
     top = top_height_m(obj, R, pose.com_height_m)
-    l_sit = s.sit_offset_fraction * float(np.min(obj.extents_m))
+    l_sit = sit_spacing_m(obj, s)
     z = top + s.drop_height_m if spec.base_height_m is None else float(spec.base_height_m)
     base = np.array([spec.position_index * l_sit, 0.0, z])
     ox, oy = spec.origin_xy
@@ -158,14 +164,12 @@ _BASE_QUAT = tuple(Rotation.from_euler("xyz", agent_mod.BASE_EULER).as_quat())
 _CLEARANCE_SAMPLE_M = 0.02
 
 
+@lru_cache(maxsize=None)
 def _body_underside(scale: float, upper_arms: bool) -> tuple[np.ndarray, np.ndarray]:
     """Points under the body's shapes in the pre-sitting configuration, base at the origin,
     facing +x: horizontal offsets (k, 2) m and the height (k,) m of the shape's bottom there
-    (axis point minus radius, over a cross of the radius around each axis point)."""
-    key = (round(float(scale), 12), bool(upper_arms))
-    got = _UNDERSIDES.get(key)
-    if got is not None:
-        return got
+    (axis point minus radius, over a cross of the radius around each axis point).  Read-only,
+    computed once per body."""
     ring = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
     xy, z = [], []
     for c, half, r in agent_mod.collision_shapes(agent_mod.C_PRE, scale=scale, upper_arms=upper_arms):
@@ -178,11 +182,9 @@ def _body_underside(scale: float, upper_arms: bool) -> tuple[np.ndarray, np.ndar
             xy.append(a[:2] + r * ring)
             z.append(np.full(len(ring), a[2] - r))
     got = (np.concatenate(xy), np.concatenate(z))
-    _UNDERSIDES[key] = got
+    for v in got:
+        v.setflags(write=False)
     return got
-
-
-_UNDERSIDES: dict = {}
 
 
 def clearance_base_heights_m(surface, agent, origins_xy, top_m: float, l_sit_m: float,
@@ -198,7 +200,7 @@ def clearance_base_heights_m(surface, agent, origins_xy, top_m: float, l_sit_m: 
     """
     from scipy.ndimage import maximum_filter
 
-    off_xy, low_z = _body_underside(agent.scale, agent.settings.upper_arms)
+    off_xy, low_z = _body_underside(float(agent.scale), bool(agent.settings.upper_arms))
     h = np.where(np.isfinite(surface.height_m), surface.height_m, 0.0)
     h = np.maximum(maximum_filter(h, size=3, mode="constant", cval=0.0), 0.0)
     cap = top_m + s.drop_height_m
@@ -576,8 +578,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             origins = _backrest_origins(surface, origin, agent, s, a)
         heights = None
         if s.drop_height_rule == "clearance":
-            heights = clearance_base_heights_m(surface, agent, origins, tops[k],
-                                               s.sit_offset_fraction * float(np.min(obj.extents_m)), s)
+            heights = clearance_base_heights_m(surface, agent, origins, tops[k], sit_spacing_m(obj, s), s)
         trials, scores = [], []
         status = "evaluated"
         # Chunks of one trial per yaw, cycling the drop position with the yaw (chunk c runs yaw
