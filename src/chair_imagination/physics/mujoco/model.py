@@ -104,7 +104,11 @@ def _quats_to_mats(quat_wxyz: np.ndarray) -> np.ndarray:
     q = np.asarray(quat_wxyz, float).reshape(-1, 4)
     w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     norm = np.sqrt(x * x + y * y + z * z + w * w)
-    return np.ascontiguousarray(np.moveaxis(np.array(_rotation_rows(x / norm, y / norm, z / norm, w / norm)), -1, 0))
+    m = np.empty((len(q), 3, 3))
+    for i, row in enumerate(_rotation_rows(x / norm, y / norm, z / norm, w / norm)):
+        for j, entry in enumerate(row):
+            m[:, i, j] = entry
+    return m
 
 
 def _quat_wxyz(R: np.ndarray) -> np.ndarray:
