@@ -254,6 +254,12 @@ class AgentModel:
         return self.scale * (abs(knee.origin[1]) + abs(calf.offset[1]) + calf.length / 2 + calf.radius)
 
     @property
+    def hip_breadth_m(self) -> float:
+        """Across the thighs at the hips, outer side to outer side (m): the seat a sitter needs."""
+        hip = next(j for j in JOINTS if j.name == "left_hip_rotx")
+        return 2.0 * (self.scale * abs(hip.origin[2]) + self.thigh_radius_m)
+
+    @property
     def shoulder_width_m(self) -> float:
         """Across the upper arms at the shoulders (m): the room one sitter takes on a bench."""
         arm = next(spec for spec in LINKS if spec.name == "left_shoulder")

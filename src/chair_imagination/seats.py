@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import support
+from .support import run_extent, seat_mask
 from .affordance import back_touched
 from .sitting import (TrialSpec, facing_in_pose_frame, pose_seat_depth, score_trials, seat_window_m, too_low,
                       top_height_m, yaw_of)
@@ -73,29 +74,6 @@ def cluster_sittings(points_xy: np.ndarray, rank: np.ndarray, spacing_m: float) 
         else:
             labels[i] = int(np.argmin(d))
     return labels
-
-
-def seat_mask(surface: support.TopSurface, height_m: float, tolerance_m: float, bridge_m: float) -> np.ndarray:
-    """Cells (nx, ny) of the top surface that carry a body at ``height_m`` (within
-    ``tolerance_m``, slope ≤ 60°), with gaps up to ``bridge_m`` closed."""
-    ok = surface.supporting(height_m - tolerance_m, height_m + tolerance_m)
-    return support.bridged(ok, surface.cell_m, bridge_m)
-
-
-def run_extent(mask: np.ndarray, surface: support.TopSurface, point_xy, direction_xy) -> tuple[float, float]:
-    """How far (m) the masked surface continues from ``point_xy`` backwards and forwards along
-    the unit ``direction_xy`` (half-cell steps; (0, 0) when the point is off the mask)."""
-    p = np.asarray(point_xy, float)[:2]
-    d = np.asarray(direction_xy, float)[:2]
-    step = surface.cell_m / 2.0
-    reach = float(np.hypot(*mask.shape)) * surface.cell_m
-    out = []
-    for sign in (-1.0, 1.0):
-        t = np.arange(0.0, reach, step)
-        inside = support.lookup(surface, mask, p[None, :] + sign * t[:, None] * d[None, :])
-        off = np.flatnonzero(~(inside > 0.5))
-        out.append(0.0 if len(off) and off[0] == 0 else float(t[off[0] - 1] if len(off) else t[-1]))
-    return out[0], out[1]
 
 
 def find_seats(points_m: np.ndarray, facings_xy: np.ndarray, heights_m: np.ndarray, leans: np.ndarray,

@@ -109,7 +109,8 @@ _RANGES: dict[str, dict[str, object]] = {
     },
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
-        **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m"), _non_negative),
+        **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m",
+                         "min_seat_width_m"), _non_negative), "seat_height_tolerance_m": _positive,
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
@@ -629,6 +630,16 @@ class AffordanceSettings:
         (m): the width of the piece of the object at the head, chest or upper-arm contacts, at
         their height (``backrest``), the widest of them.  A backrest, not a cart's corner pole
         that the body happens to balance against.  0 (the paper): not checked.
+    min_seat_width_m : float
+        When positive, a correct sitting also needs a seat at least this wide (m) under it: at the
+        trial's end, the run of the object's top surface at the thighs' contact height (within
+        ``seat_height_tolerance_m``, gaps up to ``sitting.seat_gap_bridge_m`` bridged) through
+        their mean contact point, across the way the body faces (``support.seat_width_m``).  The
+        1.69 m body's hips, outer thigh to outer thigh, are 0.30 m across
+        (``AgentModel.hip_breadth_m``): a seat, not the top of a post or the rim around a hole
+        under the hips.  0 (the paper): not checked.
+    seat_height_tolerance_m : float
+        How far (m) above or below the thighs the surface measured by ``min_seat_width_m`` may lie.
     arm_back_height_m : (float, float)
         The sitting heights (m, exclusive) at which the "back" rule counts arms pushed forward as
         back support: a seat at knee height, from a short adult's (0.35 m) to the highest seat
@@ -670,6 +681,8 @@ class AffordanceSettings:
     contact_margin_m: float = 0.0
     min_seat_depth_m: float = 0.0
     min_back_width_m: float = 0.0
+    min_seat_width_m: float = 0.0
+    seat_height_tolerance_m: float = 0.05
 
 
 @dataclass(frozen=True)

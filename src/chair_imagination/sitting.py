@@ -99,6 +99,10 @@ class SittingTrial:
         arms held from behind) rest on, at their height, the widest over those contacts
         (``backrest``): tens of centimetres on a backrest, a few on a pole.  NaN without back
         contacts.
+    seat_width_m : float
+        How wide the seat is under the body: the run of the pose's top surface at the height of
+        ``seat_point_m`` through that point, across ``facing_xy`` (``support.seat_width_m``); 0
+        over a hole, NaN without thigh contacts or facing.
     """
 
     spec: TrialSpec
@@ -114,6 +118,7 @@ class SittingTrial:
     seat_point_m: tuple = (float("nan"),) * 3
     facing_xy: tuple = (float("nan"),) * 2
     back_width_m: float = float("nan")
+    seat_width_m: float = float("nan")
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -320,11 +325,13 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     seat_point = (tuple(float(v) for v in np.concatenate(on_seat).mean(axis=0)) if on_seat
                   else (float("nan"),) * 3)
     facing = _facing(pos, R_end, pose)
+    seat_width = support.seat_width_m(surface, seat_point, facing, settings.affordance.seat_height_tolerance_m,
+                                      s.seat_gap_bridge_m)
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
                         thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing,
-                        back_width_m=back_width)
+                        back_width_m=back_width, seat_width_m=seat_width)
 
 
 def _hips_to_knees(link_pos_world: np.ndarray) -> np.ndarray:
@@ -526,7 +533,8 @@ def score_trials(trials, settings: Settings) -> list[affordance.TrialScore]:
     a = settings.affordance
     axes_ref = agent_mod.link_reference_axes(a.link_reference)
     return [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts, t.thigh_contact_z_m, a,
-                                   agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m, t.back_width_m) for t in trials]
+                                   agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m, t.back_width_m,
+                                   t.seat_width_m) for t in trials]
 
 
 def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: TrialRunner,

@@ -20,7 +20,7 @@ import numpy as np
 from .stability import R_from_euler
 
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
-           "to_pose_frame", "seat_depth_map", "bridged", "lookup"]
+           "to_pose_frame", "seat_depth_map", "bridged", "seat_mask", "run_extent", "seat_width_m", "lookup"]
 
 
 @dataclass(frozen=True)
@@ -325,6 +325,42 @@ def bridged(mask: np.ndarray, cell_m: float, bridge_m: float) -> np.ndarray:
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     disk = xx * xx + yy * yy <= r * r
     return binary_closing(np.pad(mask, r + 1), structure=disk)[r + 1:-r - 1, r + 1:-r - 1]
+
+
+def seat_mask(surface: TopSurface, height_m: float, tolerance_m: float, bridge_m: float) -> np.ndarray:
+    """Cells (nx, ny) of the top surface that carry a body at ``height_m`` (within
+    ``tolerance_m``, slope ≤ 60°), with gaps up to ``bridge_m`` closed."""
+    ok = surface.supporting(height_m - tolerance_m, height_m + tolerance_m)
+    return bridged(ok, surface.cell_m, bridge_m)
+
+
+def run_extent(mask: np.ndarray, surface: TopSurface, point_xy, direction_xy) -> tuple[float, float]:
+    """How far (m) the masked surface continues from ``point_xy`` backwards and forwards along
+    the unit ``direction_xy`` (half-cell steps; (0, 0) when the point is off the mask)."""
+    p = np.asarray(point_xy, float)[:2]
+    d = np.asarray(direction_xy, float)[:2]
+    step = surface.cell_m / 2.0
+    reach = float(np.hypot(*mask.shape)) * surface.cell_m
+    out = []
+    for sign in (-1.0, 1.0):
+        t = np.arange(0.0, reach, step)
+        inside = lookup(surface, mask, p[None, :] + sign * t[:, None] * d[None, :])
+        off = np.flatnonzero(~(inside > 0.5))
+        out.append(0.0 if len(off) and off[0] == 0 else float(t[off[0] - 1] if len(off) else t[-1]))
+    return out[0], out[1]
+
+
+def seat_width_m(surface: TopSurface, point_m, facing_xy, tolerance_m: float, bridge_m: float) -> float:
+    """How wide (m) the seat is under a sitting body: the run of the top surface at the height of
+    ``point_m`` (within ``tolerance_m``, gaps up to ``bridge_m`` closed) through ``point_m``
+    across the unit ``facing_xy``, to the body's right plus left (pose frame).  0 when the point
+    is over no such surface (a hole under the hips); NaN when the point or facing is unknown."""
+    p = np.asarray(point_m, float).reshape(-1)
+    f = np.asarray(facing_xy, float).reshape(-1)[:2]
+    if not (np.isfinite(p[:3]).all() and np.isfinite(f).all()):
+        return float("nan")
+    mask = seat_mask(surface, float(p[2]), tolerance_m, bridge_m)
+    return float(sum(run_extent(mask, surface, p[:2], (-f[1], f[0]))))
 
 
 def lookup(surface: TopSurface, values: np.ndarray, xy: np.ndarray) -> np.ndarray:

@@ -67,6 +67,7 @@ class ObjectTrials:
     n_poses: int
     thigh_seat_depth: np.ndarray | None = None
     back_width: np.ndarray | None = None
+    seat_width: np.ndarray | None = None
 
 
 def load_training_data(run_dir: Path) -> list[ObjectTrials]:
@@ -86,7 +87,8 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
                 pose_index=d["pose_index"], joint_positions=d["joint_positions"], scored_axes=d["scored_axes"],
                 contact_counts=d["contact_counts"], thigh_z=d["thigh_z"], n_poses=int(d["n_poses"]),
                 thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None,
-                back_width=d["back_width"] if "back_width" in d.files else None))
+                back_width=d["back_width"] if "back_width" in d.files else None,
+                seat_width=d["seat_width"] if "seat_width" in d.files else None))
     return out
 
 
@@ -104,7 +106,7 @@ def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tria
     rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
     J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
-    correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width)
+    correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width)
     scores = []
     for k in range(o.n_poses):
         m = o.pose_index == k
