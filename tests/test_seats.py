@@ -196,3 +196,64 @@ def test_the_scene_reloads_with_the_body_and_a_marker_per_seat(chair, tmp_path):
     assert hi[1] > h + 0.3  # the seated body's head above the seat
     with pytest.raises(ValueError, match=".glb"):
         export_scene(chair, tmp_path / "scene.obj")
+
+
+# ---------------------------------------------------------------------- the seat under a trial's body
+def _ring(outer_m: float, inner_m: float, height_m: float, cell_m: float = 0.01) -> TopSurface:
+    """A level square ring centred on the origin (a toilet seat, the rim of a box): the surface
+    ``outer_m`` across with an ``inner_m`` hole whose floor lies 0.3 m lower."""
+    n = int(round(outer_m / cell_m)) + 1
+    x = -outer_m / 2 + cell_m * np.arange(n)
+    hole = (np.abs(x)[:, None] < inner_m / 2) & (np.abs(x)[None, :] < inner_m / 2)
+    return TopSurface(-outer_m / 2, -outer_m / 2, cell_m, np.where(hole, height_m - 0.3, height_m), np.ones((n, n)))
+
+
+def test_seat_width_is_the_run_across_the_body_through_its_seat_point():
+    from chair_imagination.support import seat_width_m
+
+    s = _flat(width_m=0.44, depth_m=0.40, height_m=0.45)  # y across, x along the depth
+    # Facing +x: across is y, the full 0.44 m; facing +y: across is x, the 0.40 m depth.
+    assert seat_width_m(s, (0.0, 0.0, 0.45), (1.0, 0.0), 0.05, 0.04) == pytest.approx(0.44, abs=0.011)
+    assert seat_width_m(s, (0.05, 0.0, 0.46), (0.0, 1.0), 0.05, 0.04) == pytest.approx(0.40, abs=0.011)
+    # Off centre, the run to either side still adds up to the whole width.
+    assert seat_width_m(s, (0.0, 0.15, 0.45), (1.0, 0.0), 0.05, 0.04) == pytest.approx(0.44, abs=0.011)
+    # Thighs at another height: not this surface.  Unknown point or facing: NaN.
+    assert seat_width_m(s, (0.0, 0.0, 0.70), (1.0, 0.0), 0.05, 0.04) == 0.0
+    assert math.isnan(seat_width_m(s, (np.nan,) * 3, (1.0, 0.0), 0.05, 0.04))
+    assert math.isnan(seat_width_m(s, (0.0, 0.0, 0.45), (np.nan, np.nan), 0.05, 0.04))
+
+
+def test_seat_width_over_a_hole_is_zero_and_a_post_is_narrow():
+    from chair_imagination.support import seat_width_m
+
+    ring = _ring(outer_m=0.40, inner_m=0.24, height_m=0.42)
+    assert seat_width_m(ring, (0.0, 0.0, 0.42), (1.0, 0.0), 0.05, 0.04) == 0.0  # hips over the hole
+    # On the front of the ring, across the body: its whole 0.40 m.
+    assert seat_width_m(ring, (0.16, 0.0, 0.42), (1.0, 0.0), 0.05, 0.04) == pytest.approx(0.40, abs=0.011)
+    post = _flat(width_m=0.20, depth_m=0.20, height_m=0.55)  # the top of a pedestal
+    assert seat_width_m(post, (0.0, 0.0, 0.55), (1.0, 0.0), 0.05, 0.04) == pytest.approx(0.20, abs=0.011)
+
+
+def test_min_seat_width_rejects_a_sitting_on_a_narrow_seat_only_when_set():
+    from chair_imagination.affordance import correct_sittings
+    from chair_imagination.settings import AffordanceSettings
+
+    J, L, H = np.full(4, 0.5), np.full(4, 0.1), np.full(4, 0.45)
+    counts = [(1, 1, 2, 2, 0, 0)] * 4
+    width = np.array([0.45, 0.30, 0.20, np.nan])
+    assert correct_sittings(J, L, H, counts, AffordanceSettings(), seat_width_m=width).all()
+    wide = AffordanceSettings(min_seat_width_m=0.30)
+    # 0.30 passes (not narrower than the limit), 0.20 fails, unknown is left to the other tests.
+    assert correct_sittings(J, L, H, counts, wide, seat_width_m=width).tolist() == [True, True, False, True]
+    assert correct_sittings(J, L, H, counts, wide).all()  # records without widths
+    with pytest.raises(ValueError, match="min_seat_width_m"):
+        AffordanceSettings(min_seat_width_m=-0.1)
+
+
+def test_the_bodys_hips_are_thirty_centimetres_across():
+    """Outer thigh to outer thigh of the 1.69 m body: twice (hip joint offset + thigh radius)."""
+    agent = agent_mod.build_agent((0.5, 0.5, 0.9), Settings.preset("fast").agent)
+    hip = next(j for j in agent_mod.JOINTS if j.name == "right_hip_rotx")
+    expected = 2 * 0.27 * (abs(hip.origin[2]) + 0.22)
+    assert agent.hip_breadth_m == pytest.approx(expected, rel=1e-12)
+    assert agent.hip_breadth_m == pytest.approx(0.302, abs=0.001)
