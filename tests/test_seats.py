@@ -257,3 +257,24 @@ def test_the_bodys_hips_are_thirty_centimetres_across():
     expected = 2 * 0.27 * (abs(hip.origin[2]) + 0.22)
     assert agent.hip_breadth_m == pytest.approx(expected, rel=1e-12)
     assert agent.hip_breadth_m == pytest.approx(0.302, abs=0.001)
+
+
+def test_the_mesh_surface_keeps_the_hole_the_hull_closes_whichever_way_faces_are_wound():
+    """A toilet-like ring: the convex hull's top is a solid disc, the mesh's own top has the hole,
+    and a one-sided export with every face wound downwards gives the same mesh surface."""
+    from chair_imagination.support import pose_mesh_surface, pose_surface, seat_width_m
+
+    ring = trimesh.creation.annulus(r_min=0.12, r_max=0.20, height=0.04)  # centred: z in [-0.02, 0.02]
+    hull = ring.convex_hull
+    pose = SimpleNamespace(roll_pitch=(0.0, 0.0), com_height_m=0.42)  # COM (the origin) 0.42 m up
+    obj = SimpleNamespace(vertices_obb_m=ring.vertices, faces=ring.faces, com_obb_m=np.zeros(3),
+                          hulls=((hull.vertices, hull.faces),))
+    flipped = SimpleNamespace(**{**vars(obj), "faces": ring.faces[:, ::-1]})
+    on_mesh = pose_mesh_surface(obj, pose, cell_m=0.01)
+    on_hull = pose_surface(obj, pose, cell_m=0.01)
+    hips, facing = (0.0, 0.0, 0.44), (1.0, 0.0)
+    assert seat_width_m(on_hull, hips, facing, 0.05, 0.04) == pytest.approx(0.40, abs=0.021)
+    assert seat_width_m(on_mesh, hips, facing, 0.05, 0.04) == 0.0
+    # On the ring's front, across the body: the ring's whole width.
+    assert seat_width_m(on_mesh, (0.16, 0.0, 0.44), facing, 0.05, 0.04) == pytest.approx(2 * math.sqrt(0.2**2 - 0.16**2), abs=0.021)
+    np.testing.assert_array_equal(pose_mesh_surface(flipped, pose, cell_m=0.01).height_m, on_mesh.height_m)

@@ -103,6 +103,10 @@ class SittingTrial:
         How wide the seat is under the body: the run of the pose's top surface at the height of
         ``seat_point_m`` through that point, across ``facing_xy`` (``support.seat_width_m``); 0
         over a hole, NaN without thigh contacts or facing.
+    mesh_seat_width_m : float
+        The same run on the top surface of the object's own mesh (``support.pose_mesh_surface``):
+        0 where the hulls carry the body over a hole in the real object (a toilet's bowl, a
+        basin, an open box), NaN without thigh contacts or facing.
     """
 
     spec: TrialSpec
@@ -119,6 +123,7 @@ class SittingTrial:
     facing_xy: tuple = (float("nan"),) * 2
     back_width_m: float = float("nan")
     seat_width_m: float = float("nan")
+    mesh_seat_width_m: float = float("nan")
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -325,13 +330,15 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     seat_point = (tuple(float(v) for v in np.concatenate(on_seat).mean(axis=0)) if on_seat
                   else (float("nan"),) * 3)
     facing = _facing(pos, R_end, pose)
-    seat_width = support.seat_width_m(surface, seat_point, facing, settings.affordance.seat_height_tolerance_m,
-                                      s.seat_gap_bridge_m)
+    tolerance_m = settings.affordance.seat_height_tolerance_m
+    seat_width = support.seat_width_m(surface, seat_point, facing, tolerance_m, s.seat_gap_bridge_m)
+    mesh_seat_width = support.seat_width_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
+                                           facing, tolerance_m, s.seat_gap_bridge_m)
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
                         thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing,
-                        back_width_m=back_width, seat_width_m=seat_width)
+                        back_width_m=back_width, seat_width_m=seat_width, mesh_seat_width_m=mesh_seat_width)
 
 
 def _hips_to_knees(link_pos_world: np.ndarray) -> np.ndarray:
@@ -388,6 +395,20 @@ def pose_seat_depth(obj, pose: StablePose, pose_index: int, settings: Settings):
         surface = support.pose_surface(obj, pose, cell_m=s.seat_depth_cell_m)
         got = (surface, support.seat_depth_map(surface, lo_m, hi_m, bridge_m=s.seat_gap_bridge_m))
         entry[1][key] = got
+    return got
+
+
+def pose_mesh_surface(obj, pose: StablePose, pose_index: int, settings: Settings):
+    """The mesh's own top surface in a pose (``support.pose_mesh_surface`` on
+    ``sitting.seat_depth_cell_m`` cells), cached with :func:`pose_seat_depth`'s surfaces."""
+    entry = _SURFACES.get(id(obj))
+    if entry is None or entry[0]() is not obj:
+        pose_seat_depth(obj, pose, pose_index, settings)
+        entry = _SURFACES[id(obj)]
+    key = ("mesh", pose_index, pose.grid_index, round(pose.com_height_m, 9), settings.sitting.seat_depth_cell_m)
+    got = entry[1].get(key)
+    if got is None:
+        got = entry[1][key] = support.pose_mesh_surface(obj, pose, cell_m=settings.sitting.seat_depth_cell_m)
     return got
 
 

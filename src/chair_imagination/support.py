@@ -20,7 +20,7 @@ import numpy as np
 from .stability import R_from_euler
 
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
-           "to_pose_frame", "seat_depth_map", "bridged", "seat_mask", "run_extent", "seat_width_m", "lookup"]
+           "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask", "run_extent", "seat_width_m", "lookup"]
 
 
 @dataclass(frozen=True)
@@ -284,6 +284,22 @@ def pose_surface(obj, pose, cell_m: float = 0.02) -> TopSurface:
     """Top surface of ``obj`` in a stable pose (yaw removed), in the pose frame."""
     roll, pitch = pose.roll_pitch
     return top_surface(pose_triangles(obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m), cell_m)
+
+
+def pose_mesh_surface(obj, pose, cell_m: float = 0.01) -> TopSurface:
+    """Top surface of ``obj``'s own mesh (not its hulls) in a stable pose, in the pose frame.
+
+    Every face counts whichever way it is wound: exported meshes are often one-sided soup whose
+    seat faces may point down, and a hole the hulls close (a toilet's bowl, a basin) must show.
+    """
+    roll, pitch = pose.roll_pitch
+    R0 = R_from_euler(roll, pitch, 0.0)
+    w = np.asarray(obj.vertices_obb_m, float) @ R0.T
+    w[:, 2] += pose.com_height_m - float((R0 @ obj.com_obb_m)[2])
+    tri = w[np.asarray(obj.faces)]
+    n_z = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])[:, 2]
+    tri[n_z < 0] = tri[n_z < 0][:, ::-1]
+    return top_surface(tri, cell_m)
 
 
 def to_pose_frame(points_world: np.ndarray, obj, R_world_obb: np.ndarray, com_world_m: np.ndarray,

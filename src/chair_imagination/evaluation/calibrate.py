@@ -68,6 +68,7 @@ class ObjectTrials:
     thigh_seat_depth: np.ndarray | None = None
     back_width: np.ndarray | None = None
     seat_width: np.ndarray | None = None
+    mesh_seat_width: np.ndarray | None = None
 
 
 def load_training_data(run_dir: Path) -> list[ObjectTrials]:
@@ -88,7 +89,8 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
                 contact_counts=d["contact_counts"], thigh_z=d["thigh_z"], n_poses=int(d["n_poses"]),
                 thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None,
                 back_width=d["back_width"] if "back_width" in d.files else None,
-                seat_width=d["seat_width"] if "seat_width" in d.files else None))
+                seat_width=d["seat_width"] if "seat_width" in d.files else None,
+                mesh_seat_width=d["mesh_seat_width"] if "mesh_seat_width" in d.files else None))
     return out
 
 
