@@ -57,16 +57,16 @@ def test_saved_trials_keep_every_contact_count_and_objects_without_trials(tmp_pa
     t = SimpleNamespace(joint_positions=np.zeros(18), scored_axes=np.tile(KEY_AXES, (1, 1)),
                         contact_counts=(0, 0, 2, 2, 1, 0, 1, 0), thigh_contact_z_m=(0.45, 0.45),
                         thigh_seat_depth_m=(0.1, 0.1), back_width_m=0.37, seat_width_m=0.42,
-                        mesh_seat_width_m=0.0)
+                        seat_hole_radius_m=0.12)
     for name, trials in (("one", (t,)), ("none", ())):
         im = SimpleNamespace(outcomes=[SimpleNamespace(index=0, trials=trials, status="evaluated",
                                                        top_height_m=0.9)])
         save_trials(im, tmp_path / f"{name}.npz")
         with np.load(tmp_path / f"{name}.npz") as d:
             assert d["contact_counts"].shape == (len(trials), len(CONTACT_LINKS))
-            assert d["back_width"].shape == d["seat_width"].shape == d["mesh_seat_width"].shape == (len(trials),)
+            assert d["back_width"].shape == d["seat_width"].shape == d["seat_hole_radius"].shape == (len(trials),)
             if trials:
                 assert tuple(d["contact_counts"][0]) == t.contact_counts
                 assert d["back_width"][0] == 0.37
                 assert d["seat_width"][0] == 0.42
-                assert d["mesh_seat_width"][0] == 0.0
+                assert d["seat_hole_radius"][0] == 0.12

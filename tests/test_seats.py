@@ -260,21 +260,64 @@ def test_the_bodys_hips_are_thirty_centimetres_across():
 
 
 def test_the_mesh_surface_keeps_the_hole_the_hull_closes_whichever_way_faces_are_wound():
-    """A toilet-like ring: the convex hull's top is a solid disc, the mesh's own top has the hole,
-    and a one-sided export with every face wound downwards gives the same mesh surface."""
-    from chair_imagination.support import pose_mesh_surface, pose_surface, seat_width_m
+    """A toilet: a ring 0.40 m across on a bowl 0.25 m lower.  The convex hull's top is a solid
+    disc, the mesh's own top keeps the hole (one-sided faces wound downwards give the same
+    surface), and the hips over it hang over a hole as big as the ring's 0.12 m inner radius."""
+    from chair_imagination.support import pose_mesh_surface, pose_surface, seat_hole_radius_m, seat_width_m
 
     ring = trimesh.creation.annulus(r_min=0.12, r_max=0.20, height=0.04)  # centred: z in [-0.02, 0.02]
-    hull = ring.convex_hull
-    pose = SimpleNamespace(roll_pitch=(0.0, 0.0), com_height_m=0.42)  # COM (the origin) 0.42 m up
-    obj = SimpleNamespace(vertices_obb_m=ring.vertices, faces=ring.faces, com_obb_m=np.zeros(3),
+    bowl = trimesh.creation.cylinder(radius=0.20, height=0.02)
+    bowl.apply_translation((0.0, 0.0, -0.25))
+    toilet = trimesh.util.concatenate([ring, bowl])
+    hull = toilet.convex_hull
+    pose = SimpleNamespace(roll_pitch=(0.0, 0.0), com_height_m=0.42)  # the origin 0.42 m up
+    obj = SimpleNamespace(vertices_obb_m=toilet.vertices, faces=toilet.faces, com_obb_m=np.zeros(3),
                           hulls=((hull.vertices, hull.faces),))
-    flipped = SimpleNamespace(**{**vars(obj), "faces": ring.faces[:, ::-1]})
+    flipped = SimpleNamespace(**{**vars(obj), "faces": toilet.faces[:, ::-1]})
     on_mesh = pose_mesh_surface(obj, pose, cell_m=0.01)
     on_hull = pose_surface(obj, pose, cell_m=0.01)
     hips, facing = (0.0, 0.0, 0.44), (1.0, 0.0)
     assert seat_width_m(on_hull, hips, facing, 0.05, 0.04) == pytest.approx(0.40, abs=0.021)
     assert seat_width_m(on_mesh, hips, facing, 0.05, 0.04) == 0.0
-    # On the ring's front, across the body: the ring's whole width.
-    assert seat_width_m(on_mesh, (0.16, 0.0, 0.44), facing, 0.05, 0.04) == pytest.approx(2 * math.sqrt(0.2**2 - 0.16**2), abs=0.021)
     np.testing.assert_array_equal(pose_mesh_surface(flipped, pose, cell_m=0.01).height_m, on_mesh.height_m)
+    assert seat_hole_radius_m(on_mesh, hips, 0.10) == pytest.approx(0.12, abs=0.011)
+    assert seat_hole_radius_m(on_hull, hips, 0.10) == 0.0  # the hull closes it
+    assert seat_hole_radius_m(on_mesh, (0.16, 0.0, 0.44), 0.10) == 0.0  # on the ring
+    assert seat_hole_radius_m(on_mesh, hips, 0.30) == 0.0  # the bowl is 0.25 m deep
+    assert math.isnan(seat_hole_radius_m(on_mesh, (np.nan,) * 3, 0.10))
+
+
+def test_a_hole_that_opens_to_the_outside_is_not_a_hole_under_the_hips():
+    """Two seat boards 0.20 m apart, on the floor plan: the gap between them, and the space in
+    front of them, run off the object's edge."""
+    from chair_imagination.support import TopSurface, seat_hole_radius_m
+
+    h = np.full((60, 40), 0.45)  # 0.60 m along x, 0.40 m across, 1 cm cells
+    h[20:40, :] = np.nan  # the gap, from side to side
+    boards = TopSurface(0.0, 0.0, 0.01, h, np.ones_like(h))
+    assert seat_hole_radius_m(boards, (0.30, 0.20, 0.47), 0.10) == 0.0
+    assert seat_hole_radius_m(boards, (0.70, 0.20, 0.47), 0.10) == 0.0  # off the map: in front
+    h[20:40, 0] = h[20:40, -1] = 0.45  # close its ends: a 0.20 m x 0.38 m hole
+    assert seat_hole_radius_m(TopSurface(0.0, 0.0, 0.01, h, np.ones_like(h)), (0.30, 0.20, 0.47), 0.10) == \
+        pytest.approx(0.10, abs=0.011)
+
+
+def test_max_seat_hole_radius_rejects_hips_over_a_hole_only_when_set():
+    from chair_imagination.affordance import correct_sittings, score_trial
+    from chair_imagination.agent import C_KEY, link_reference_axes
+    from chair_imagination.settings import AffordanceSettings
+
+    J, L, H = np.full(4, 0.5), np.full(4, 0.1), np.full(4, 0.45)
+    counts = [(1, 1, 2, 2, 0, 0)] * 4
+    hole = np.array([0.0, 0.049, 0.05, np.nan])
+    assert correct_sittings(J, L, H, counts, AffordanceSettings(), seat_hole_radius_m=hole).all()
+    strict = AffordanceSettings(max_seat_hole_radius_m=0.05)
+    # A hole as big as the limit rejects; unknown is left to the other tests.
+    assert correct_sittings(J, L, H, counts, strict, seat_hole_radius_m=hole).tolist() == [True, True, False, True]
+    assert correct_sittings(J, L, H, counts, strict).all()  # records without holes
+    one = dict(joint_positions=C_KEY, scored_axes=link_reference_axes("key_configuration"),
+               contact_counts=(1, 1, 2, 2, 0, 0), thigh_z_m=(0.45, 0.45), s=strict, q_key=C_KEY,
+               axes_ref=link_reference_axes("key_configuration"))
+    assert score_trial(**one, seat_hole_radius_m=0.0).correct and not score_trial(**one, seat_hole_radius_m=0.12).correct
+    with pytest.raises(ValueError, match="seat_hole_depth_m"):
+        AffordanceSettings(seat_hole_depth_m=0.0)

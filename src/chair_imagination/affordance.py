@@ -161,13 +161,16 @@ def seat_depths(thigh_seat_depth_m: ArrayLike) -> np.ndarray:
 
 def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: ArrayLike, s: AffordanceSettings,
                      thigh_seat_depth_m: ArrayLike | None = None, back_width_m: ArrayLike | None = None,
-                     seat_width_m: ArrayLike | None = None) -> np.ndarray:
+                     seat_width_m: ArrayLike | None = None, seat_hole_radius_m: ArrayLike | None = None
+                     ) -> np.ndarray:
     """Which trials (n,) are correct sittings: J < J_thr, L < L_thr, H_min < H < H_max, the
     contact rule, (when ``s.min_seat_depth_m`` > 0) both thighs that far inside the seat, and
     (when ``s.min_back_width_m`` > 0) the back held by something at least that wide (``back_width_m``
     (n,); NaN, no back contact, is left to the contact rule), and (when ``s.min_seat_width_m`` > 0)
     a seat at least that wide under the thighs (``seat_width_m`` (n,); NaN, no thigh contact or no
-    facing, is left to the other tests).  The "back" rule's arms count only
+    facing, is left to the other tests), and (when ``s.max_seat_hole_radius_m`` > 0) no hole at least
+    that big in radius under the hips (``seat_hole_radius_m`` (n,); NaN, no thigh contact, is left to
+    the other tests).  The "back" rule's arms count only
     at sitting heights within ``s.arm_back_height_m``."""
     H_m = np.asarray(H_m, float)
     contacts = contacts_ok_all(counts, s.contact_rule, s.P_thr)
@@ -181,6 +184,8 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
         ok &= ~(np.asarray(back_width_m, float).reshape(-1) < s.min_back_width_m)
     if s.min_seat_width_m > 0 and seat_width_m is not None:
         ok &= ~(np.asarray(seat_width_m, float).reshape(-1) < s.min_seat_width_m)
+    if s.max_seat_hole_radius_m > 0 and seat_hole_radius_m is not None:
+        ok &= ~(np.asarray(seat_hole_radius_m, float).reshape(-1) >= s.max_seat_hole_radius_m)
     return ok
 
 
@@ -237,7 +242,8 @@ def seat_depth(thigh_seat_depth_m: Sequence[float | None]) -> float:
 def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_counts: Sequence[int],
                 thigh_z_m: Sequence[float], s: AffordanceSettings, q_key: ArrayLike, axes_ref: ArrayLike,
                 thigh_seat_depth_m: Sequence[float] = (math.inf, math.inf),
-                back_width_m: float = math.nan, seat_width_m: float = math.nan) -> TrialScore:
+                back_width_m: float = math.nan, seat_width_m: float = math.nan,
+                seat_hole_radius_m: float = math.nan) -> TrialScore:
     """Score one trial's resultant configuration against C_key.
 
     Parameters
@@ -263,6 +269,9 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
     seat_width_m : float
         The seat's width under the thighs (m; NaN: unknown); checked against
         ``s.min_seat_width_m`` when that is positive.
+    seat_hole_radius_m : float
+        The radius of the hole under the hips (m; 0: none; NaN: unknown); checked against
+        ``s.max_seat_hole_radius_m`` when that is positive.
     """
     J = joint_score(joint_positions, q_key, s.joint_weights, s.joint_threefold_lo, s.joint_threefold_hi)
     L = link_score(scored_axes, axes_ref, s.link_weights, s.link_threefold)
@@ -271,7 +280,8 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
     depth = [math.nan if v is None else float(v) for v in thigh_seat_depth_m]
     correct = correct_sittings(np.array([J]), np.array([L]), np.array([H]), [counts], s, [depth],
                                [math.nan if back_width_m is None else float(back_width_m)],
-                               [math.nan if seat_width_m is None else float(seat_width_m)])[0]
+                               [math.nan if seat_width_m is None else float(seat_width_m)],
+                               [math.nan if seat_hole_radius_m is None else float(seat_hole_radius_m)])[0]
     return TrialScore(J=J, L=L, H_m=H, contacts=counts, correct=bool(correct))
 
 
@@ -362,6 +372,9 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
     if a.min_seat_width_m > 0:
         sitting += (f"; the seat under the thighs is at least {g(a.min_seat_width_m * 100)} cm wide across the body "
                     "(the body's hips, not a post or a rim around a hole)")
+    if a.max_seat_hole_radius_m > 0:
+        sitting += (f"; the hips are not over a hole in the object (a bowl, a basin, an open box) "
+                    f"{g(a.max_seat_hole_radius_m * 100)} cm or more in radius and {g(a.seat_hole_depth_m * 100)} cm deep")
     if a.contact_margin_m > 0:
         sitting += f" (contact points counted within {g(a.contact_margin_m * 1000)} mm)"
     height = "correct sittings" if d.candidate_height_mean == "correct_trials" else "trials"

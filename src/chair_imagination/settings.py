@@ -110,7 +110,8 @@ _RANGES: dict[str, dict[str, object]] = {
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
         **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m",
-                         "min_seat_width_m"), _non_negative), "seat_height_tolerance_m": _positive,
+                         "min_seat_width_m", "max_seat_hole_radius_m"), _non_negative),
+        **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m"), _positive),
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
@@ -640,6 +641,17 @@ class AffordanceSettings:
         under the hips.  0 (the paper): not checked.
     seat_height_tolerance_m : float
         How far (m) above or below the thighs the surface measured by ``min_seat_width_m`` may lie.
+    max_seat_hole_radius_m : float
+        When positive, a sitting is not correct when its hips hang over a hole in the object at
+        least this big in radius (m): at the trial's end, under the thighs' mean contact point,
+        a region of the object's own mesh (not its hulls, which close it) at least
+        ``seat_hole_depth_m`` lower than the thighs, or with nothing under it, that the object
+        encloses on every side (``support.seat_hole_radius_m``).  A body on a toilet's ring, a
+        basin's rim or the walls of an open box sits on a rim, not a seat; the gaps between a
+        bench's boards and the space in front of a seat open to the outside and never count.
+        0 (the paper): not checked.
+    seat_hole_depth_m : float
+        How far (m) below the thighs a hole measured by ``max_seat_hole_radius_m`` starts (0.10).
     arm_back_height_m : (float, float)
         The sitting heights (m, exclusive) at which the "back" rule counts arms pushed forward as
         back support: a seat at knee height, from a short adult's (0.35 m) to the highest seat
@@ -683,6 +695,8 @@ class AffordanceSettings:
     min_back_width_m: float = 0.0
     min_seat_width_m: float = 0.0
     seat_height_tolerance_m: float = 0.05
+    max_seat_hole_radius_m: float = 0.0
+    seat_hole_depth_m: float = 0.10
 
 
 @dataclass(frozen=True)

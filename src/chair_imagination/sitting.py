@@ -103,10 +103,11 @@ class SittingTrial:
         How wide the seat is under the body: the run of the pose's top surface at the height of
         ``seat_point_m`` through that point, across ``facing_xy`` (``support.seat_width_m``); 0
         over a hole, NaN without thigh contacts or facing.
-    mesh_seat_width_m : float
-        The same run on the top surface of the object's own mesh (``support.pose_mesh_surface``):
-        0 where the hulls carry the body over a hole in the real object (a toilet's bowl, a
-        basin, an open box), NaN without thigh contacts or facing.
+    seat_hole_radius_m : float
+        How big a hole in the object's own mesh (``support.pose_mesh_surface``, not the hulls,
+        which close it) lies under ``seat_point_m``: at least ``affordance.seat_hole_depth_m``
+        deep and enclosed by the object on every side, as a toilet's bowl, a basin or an open box
+        (``support.seat_hole_radius_m``); 0 over a seat, NaN without thigh contacts.
     """
 
     spec: TrialSpec
@@ -123,7 +124,7 @@ class SittingTrial:
     facing_xy: tuple = (float("nan"),) * 2
     back_width_m: float = float("nan")
     seat_width_m: float = float("nan")
-    mesh_seat_width_m: float = float("nan")
+    seat_hole_radius_m: float = float("nan")
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -332,13 +333,13 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     facing = _facing(pos, R_end, pose)
     tolerance_m = settings.affordance.seat_height_tolerance_m
     seat_width = support.seat_width_m(surface, seat_point, facing, tolerance_m, s.seat_gap_bridge_m)
-    mesh_seat_width = support.seat_width_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
-                                           facing, tolerance_m, s.seat_gap_bridge_m)
+    seat_hole = support.seat_hole_radius_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
+                                           settings.affordance.seat_hole_depth_m)
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
                         thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing,
-                        back_width_m=back_width, seat_width_m=seat_width, mesh_seat_width_m=mesh_seat_width)
+                        back_width_m=back_width, seat_width_m=seat_width, seat_hole_radius_m=seat_hole)
 
 
 def _hips_to_knees(link_pos_world: np.ndarray) -> np.ndarray:
@@ -555,7 +556,7 @@ def score_trials(trials, settings: Settings) -> list[affordance.TrialScore]:
     axes_ref = agent_mod.link_reference_axes(a.link_reference)
     return [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts, t.thigh_contact_z_m, a,
                                    agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m, t.back_width_m,
-                                   t.seat_width_m) for t in trials]
+                                   t.seat_width_m, t.seat_hole_radius_m) for t in trials]
 
 
 def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: TrialRunner,

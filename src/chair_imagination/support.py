@@ -20,7 +20,8 @@ import numpy as np
 from .stability import R_from_euler
 
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
-           "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask", "run_extent", "seat_width_m", "lookup"]
+           "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask", "run_extent", "seat_width_m",
+           "seat_hole_radius_m", "lookup"]
 
 
 @dataclass(frozen=True)
@@ -377,6 +378,31 @@ def seat_width_m(surface: TopSurface, point_m, facing_xy, tolerance_m: float, br
         return float("nan")
     mask = seat_mask(surface, float(p[2]), tolerance_m, bridge_m)
     return float(sum(run_extent(mask, surface, p[:2], (-f[1], f[0]))))
+
+
+def seat_hole_radius_m(surface: TopSurface, point_m, depth_m: float) -> float:
+    """How big a hole in the object lies under a sitting body: the radius (m) of the largest
+    disc that fits inside the region under ``point_m`` (pose frame) where the top surface lies at
+    least ``depth_m`` below the point or is missing, when the object encloses that region on
+    every side (a toilet's bowl inside its ring, a basin inside its rim, an open box); 0 when the
+    point is over the surface or the region opens to the outside (in front of a seat, the gaps
+    between a bench's boards); NaN when the point is unknown."""
+    from scipy.ndimage import distance_transform_edt, label
+
+    p = np.asarray(point_m, float).reshape(-1)
+    if not np.isfinite(p[:3]).all():
+        return float("nan")
+    with np.errstate(invalid="ignore"):
+        deep = np.pad(~(surface.height_m >= p[2] - depth_m), 1, constant_values=True)  # NaN: deep
+    i = int(np.rint((p[0] - surface.x0) / surface.cell_m)) + 1
+    j = int(np.rint((p[1] - surface.y0) / surface.cell_m)) + 1
+    if not (0 < i < deep.shape[0] - 1 and 0 < j < deep.shape[1] - 1) or not deep[i, j]:
+        return 0.0
+    parts, _ = label(deep)
+    hole = parts == parts[i, j]
+    if hole[0].any() or hole[-1].any() or hole[:, 0].any() or hole[:, -1].any():
+        return 0.0
+    return float(distance_transform_edt(hole).max() * surface.cell_m)
 
 
 def lookup(surface: TopSurface, values: np.ndarray, xy: np.ndarray) -> np.ndarray:

@@ -68,7 +68,7 @@ class ObjectTrials:
     thigh_seat_depth: np.ndarray | None = None
     back_width: np.ndarray | None = None
     seat_width: np.ndarray | None = None
-    mesh_seat_width: np.ndarray | None = None
+    seat_hole_radius: np.ndarray | None = None
 
 
 def load_training_data(run_dir: Path) -> list[ObjectTrials]:
@@ -90,7 +90,7 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
                 thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None,
                 back_width=d["back_width"] if "back_width" in d.files else None,
                 seat_width=d["seat_width"] if "seat_width" in d.files else None,
-                mesh_seat_width=d["mesh_seat_width"] if "mesh_seat_width" in d.files else None))
+                seat_hole_radius=d["seat_hole_radius"] if "seat_hole_radius" in d.files else None))
     return out
 
 
@@ -108,7 +108,8 @@ def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tria
     rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
     J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
-    correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width)
+    correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
+                                          o.seat_hole_radius)
     scores = []
     for k in range(o.n_poses):
         m = o.pose_index == k

@@ -22,7 +22,7 @@ __all__ = ["ResultStore", "read_results", "save_trials"]
 
 def save_trials(im: "Imagination", path: Path) -> None:
     """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
-    pose_idx, q, axes, counts, thigh_z, depth, back_w, seat_w, mesh_w = [], [], [], [], [], [], [], [], []
+    pose_idx, q, axes, counts, thigh_z, depth, back_w, seat_w, hole_r = [], [], [], [], [], [], [], [], []
     for o in im.outcomes:
         for t in o.trials:
             pose_idx.append(o.index)
@@ -33,7 +33,7 @@ def save_trials(im: "Imagination", path: Path) -> None:
             depth.append(t.thigh_seat_depth_m)
             back_w.append(t.back_width_m)
             seat_w.append(t.seat_width_m)
-            mesh_w.append(t.mesh_seat_width_m)
+            hole_r.append(t.seat_hole_radius_m)
     status = np.array([o.status for o in im.outcomes])
     tops = np.array([o.top_height_m for o in im.outcomes])
     buf = io.BytesIO()
@@ -43,7 +43,7 @@ def save_trials(im: "Imagination", path: Path) -> None:
                         thigh_z=np.array(thigh_z).reshape(-1, 2), thigh_seat_depth=np.array(depth).reshape(-1, 2),
                         back_width=np.array(back_w, float).reshape(-1),
                         seat_width=np.array(seat_w, float).reshape(-1),
-                        mesh_seat_width=np.array(mesh_w, float).reshape(-1),
+                        seat_hole_radius=np.array(hole_r, float).reshape(-1),
                         pose_status=status, top_height_m=tops,
                         n_poses=len(im.outcomes))
     atomic_write_bytes(path, buf.getvalue())
