@@ -649,7 +649,8 @@ class AffordanceSettings:
         encloses on every side (``support.seat_hole_radius_m``).  A body on a toilet's ring, a
         basin's rim or the walls of an open box sits on a rim, not a seat; the gaps between a
         bench's boards and the space in front of a seat open to the outside and never count.
-        0 (the paper): not checked.
+        0 (the paper): not checked; ``faithful`` and ``fast``: 0.05 (a hole 10 cm across, wider
+        than the buttocks bridge).
     seat_hole_depth_m : float
         How far (m) below the thighs a hole measured by ``max_seat_hole_radius_m`` starts (0.10).
     arm_back_height_m : (float, float)
@@ -799,7 +800,9 @@ DEFAULT_PRESET = "fast"
 #: ranked by the height of its correct sittings only (not of where failed trials ended), an upper
 #: arm held from behind counted as back support on a seat at knee height, no seat above the body's
 #: hips (it cannot sit down on a desk, counter or trolley top higher than that without climbing),
-#: a back held by something at least 15 cm wide (a backrest, not a post), and the MuJoCo engine.
+#: a back held by something at least 15 cm wide (a backrest, not a post), no hips over a hole in the
+#: object 10 cm or more across (a toilet's bowl, a basin, an open box: the hulls close it, the mesh
+#: does not), and the MuJoCo engine.
 #: They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
@@ -809,7 +812,8 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     "sitting": {"drop_origin": "backrest", "backrest_max_height_m": 0.65, "backrest_front_within_m": 0.7},
     # H_max_m: the fixed-size body's standing hip height (AgentModel.standing_hip_height_m at
     # scale 0.27); the paper's 1.3 m is about that of its largest body (scale 0.36).
-    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15},
+    "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
+                   "max_seat_hole_radius_m": 0.05},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 
