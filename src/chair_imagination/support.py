@@ -4,7 +4,8 @@ Seen from above, a body dropped onto the object lands on its *top surface*: at e
 floor plan, the highest point of the collision hulls there.  This module rasterises that surface
 from the hulls (the upper boundary of a convex hull is made of its upward-facing faces) and marks
 the cells where it could carry a seated body: a surface height in the sitting-height window and
-a slope within 60° of horizontal.
+a slope within 60° of horizontal.  The same raster of the object's own mesh shows what the hulls
+close: a hole under a sitting body's hips (a toilet's bowl, a basin).
 
 Frames: the *pose frame* is the world frame of a sitting trial at yaw 0: the object turned to
 R0 = R(α_s, β_s, 0), its OBB centre on the z axis, its COM at the pose's resting height; metres.
