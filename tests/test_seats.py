@@ -234,20 +234,31 @@ def test_seat_width_over_a_hole_is_zero_and_a_post_is_narrow():
     assert seat_width_m(post, (0.0, 0.0, 0.55), (1.0, 0.0), 0.05, 0.04) == pytest.approx(0.20, abs=0.011)
 
 
-def test_min_seat_width_rejects_a_sitting_on_a_narrow_seat_only_when_set():
-    from chair_imagination.affordance import correct_sittings
+@pytest.mark.parametrize("limit, value, record, values, rejected_value", [
+    # A seat 0.30 m wide passes the 0.30 m limit (not narrower), 0.20 m fails.
+    ("min_seat_width_m", 0.30, "seat_width_m", (0.45, 0.30, 0.20), 0.20),
+    # A hole as big as the 0.05 m limit rejects, a smaller one does not.
+    ("max_seat_hole_radius_m", 0.05, "seat_hole_radius_m", (0.0, 0.049, 0.05), 0.12),
+])
+def test_a_seat_geometry_limit_rejects_only_when_set(limit, value, record, values, rejected_value):
+    from chair_imagination.affordance import correct_sittings, score_trial
+    from chair_imagination.agent import C_KEY, link_reference_axes
     from chair_imagination.settings import AffordanceSettings
 
     J, L, H = np.full(4, 0.5), np.full(4, 0.1), np.full(4, 0.45)
     counts = [(1, 1, 2, 2, 0, 0)] * 4
-    width = np.array([0.45, 0.30, 0.20, np.nan])
-    assert correct_sittings(J, L, H, counts, AffordanceSettings(), seat_width_m=width).all()
-    wide = AffordanceSettings(min_seat_width_m=0.30)
-    # 0.30 passes (not narrower than the limit), 0.20 fails, unknown is left to the other tests.
-    assert correct_sittings(J, L, H, counts, wide, seat_width_m=width).tolist() == [True, True, False, True]
-    assert correct_sittings(J, L, H, counts, wide).all()  # records without widths
-    with pytest.raises(ValueError, match="min_seat_width_m"):
-        AffordanceSettings(min_seat_width_m=-0.1)
+    measured = np.array([*values, np.nan])
+    assert correct_sittings(J, L, H, counts, AffordanceSettings(), **{record: measured}).all()
+    on = AffordanceSettings(**{limit: value})
+    # The third fails; unknown (NaN) is left to the other tests.
+    assert correct_sittings(J, L, H, counts, on, **{record: measured}).tolist() == [True, True, False, True]
+    assert correct_sittings(J, L, H, counts, on).all()  # records without the measure
+    axes = link_reference_axes("key_configuration")
+    one = dict(joint_positions=C_KEY, scored_axes=axes, contact_counts=(1, 1, 2, 2, 0, 0), thigh_z_m=(0.45, 0.45),
+               s=on, q_key=C_KEY, axes_ref=axes)
+    assert score_trial(**one, **{record: values[0]}).correct and not score_trial(**one, **{record: rejected_value}).correct
+    with pytest.raises(ValueError, match=limit):
+        AffordanceSettings(**{limit: -0.1})
 
 
 def test_the_bodys_hips_are_thirty_centimetres_across():
@@ -302,22 +313,8 @@ def test_a_hole_that_opens_to_the_outside_is_not_a_hole_under_the_hips():
         pytest.approx(0.10, abs=0.011)
 
 
-def test_max_seat_hole_radius_rejects_hips_over_a_hole_only_when_set():
-    from chair_imagination.affordance import correct_sittings, score_trial
-    from chair_imagination.agent import C_KEY, link_reference_axes
+def test_the_hole_depth_must_be_positive():
     from chair_imagination.settings import AffordanceSettings
 
-    J, L, H = np.full(4, 0.5), np.full(4, 0.1), np.full(4, 0.45)
-    counts = [(1, 1, 2, 2, 0, 0)] * 4
-    hole = np.array([0.0, 0.049, 0.05, np.nan])
-    assert correct_sittings(J, L, H, counts, AffordanceSettings(), seat_hole_radius_m=hole).all()
-    strict = AffordanceSettings(max_seat_hole_radius_m=0.05)
-    # A hole as big as the limit rejects; unknown is left to the other tests.
-    assert correct_sittings(J, L, H, counts, strict, seat_hole_radius_m=hole).tolist() == [True, True, False, True]
-    assert correct_sittings(J, L, H, counts, strict).all()  # records without holes
-    one = dict(joint_positions=C_KEY, scored_axes=link_reference_axes("key_configuration"),
-               contact_counts=(1, 1, 2, 2, 0, 0), thigh_z_m=(0.45, 0.45), s=strict, q_key=C_KEY,
-               axes_ref=link_reference_axes("key_configuration"))
-    assert score_trial(**one, seat_hole_radius_m=0.0).correct and not score_trial(**one, seat_hole_radius_m=0.12).correct
     with pytest.raises(ValueError, match="seat_hole_depth_m"):
         AffordanceSettings(seat_hole_depth_m=0.0)
