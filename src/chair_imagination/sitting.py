@@ -333,8 +333,9 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     facing = _facing(pos, R_end, pose)
     tolerance_m = settings.affordance.seat_height_tolerance_m
     seat_width = support.seat_width_m(surface, seat_point, facing, tolerance_m, s.seat_gap_bridge_m)
-    seat_hole = support.seat_hole_radius_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
-                                           settings.affordance.seat_hole_depth_m)
+    seat_hole = (support.seat_hole_radius_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
+                                            settings.affordance.seat_hole_depth_m)
+                 if on_seat else float("nan"))  # the mesh is rasterised only for poses where thighs land
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
