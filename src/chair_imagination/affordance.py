@@ -222,9 +222,14 @@ def link_score(axes_res: ArrayLike, axes_ref: ArrayLike, weights: ArrayLike, thr
     return float(sum((3.0 * w if t > threefold else w) * t for t, w in zip(terms, np.asarray(weights, float).tolist())))
 
 
+def _float_or_nan(v) -> float:
+    """A record's measure as a float, None (not measured) as NaN."""
+    return math.nan if v is None else float(v)
+
+
 def sitting_height(right_thigh_z_m: float | None, left_thigh_z_m: float | None) -> float:
     """H of one trial (see :func:`sitting_heights`; None counts as no contact)."""
-    z = [math.nan if v is None else float(v) for v in (right_thigh_z_m, left_thigh_z_m)]
+    z = [_float_or_nan(v) for v in (right_thigh_z_m, left_thigh_z_m)]
     return float(sitting_heights([z])[0])
 
 
@@ -235,7 +240,7 @@ def contacts_ok(counts: Sequence[int], rule: str, P_thr: int) -> bool:
 
 def seat_depth(thigh_seat_depth_m: Sequence[float | None]) -> float:
     """Seat depth of one trial (see :func:`seat_depths`; None counts as unknown)."""
-    d = [math.nan if v is None else float(v) for v in thigh_seat_depth_m]
+    d = [_float_or_nan(v) for v in thigh_seat_depth_m]
     return float(seat_depths([d])[0])
 
 
@@ -277,11 +282,10 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
     L = link_score(scored_axes, axes_ref, s.link_weights, s.link_threefold)
     H = sitting_height(*thigh_z_m)
     counts = tuple(int(c) for c in contact_counts)
-    depth = [math.nan if v is None else float(v) for v in thigh_seat_depth_m]
+    depth = [_float_or_nan(v) for v in thigh_seat_depth_m]
     correct = correct_sittings(np.array([J]), np.array([L]), np.array([H]), [counts], s, [depth],
-                               [math.nan if back_width_m is None else float(back_width_m)],
-                               [math.nan if seat_width_m is None else float(seat_width_m)],
-                               [math.nan if seat_hole_radius_m is None else float(seat_hole_radius_m)])[0]
+                               [_float_or_nan(back_width_m)], [_float_or_nan(seat_width_m)],
+                               [_float_or_nan(seat_hole_radius_m)])[0]
     return TrialScore(J=J, L=L, H_m=H, contacts=counts, correct=bool(correct))
 
 

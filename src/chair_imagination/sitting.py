@@ -385,33 +385,35 @@ def pose_seat_depth(obj, pose: StablePose, pose_index: int, settings: Settings):
     skip-narrow shortcut and the seats read.  Cached per object (checked by identity)."""
     s = settings.sitting
     lo_m, hi_m = seat_window_m(settings.affordance)
-    entry = _SURFACES.get(id(obj))
-    if entry is None or entry[0]() is not obj:
-        _SURFACES.clear()  # one object at a time per process: drop the previous one
-        entry = (weakref.ref(obj), {})
-        _SURFACES[id(obj)] = entry
+    cache = _surface_cache(obj)
     key = (pose_index, pose.grid_index, round(pose.com_height_m, 9), lo_m, hi_m, s.seat_depth_cell_m,
            s.seat_gap_bridge_m)
-    got = entry[1].get(key)
+    got = cache.get(key)
     if got is None:
         surface = support.pose_surface(obj, pose, cell_m=s.seat_depth_cell_m)
-        got = (surface, support.seat_depth_map(surface, lo_m, hi_m, bridge_m=s.seat_gap_bridge_m))
-        entry[1][key] = got
+        got = cache[key] = (surface, support.seat_depth_map(surface, lo_m, hi_m, bridge_m=s.seat_gap_bridge_m))
     return got
 
 
 def pose_mesh_surface(obj, pose: StablePose, pose_index: int, settings: Settings):
     """The mesh's own top surface in a pose (``support.pose_mesh_surface`` on
     ``sitting.seat_depth_cell_m`` cells), cached with :func:`pose_seat_depth`'s surfaces."""
+    cache = _surface_cache(obj)
+    key = ("mesh", pose_index, pose.grid_index, round(pose.com_height_m, 9), settings.sitting.seat_depth_cell_m)
+    got = cache.get(key)
+    if got is None:
+        got = cache[key] = support.pose_mesh_surface(obj, pose, cell_m=settings.sitting.seat_depth_cell_m)
+    return got
+
+
+def _surface_cache(obj) -> dict:
+    """The surfaces computed for ``obj`` in this process (one object at a time: a new object
+    drops the previous one's; checked by identity)."""
     entry = _SURFACES.get(id(obj))
     if entry is None or entry[0]() is not obj:
-        pose_seat_depth(obj, pose, pose_index, settings)
-        entry = _SURFACES[id(obj)]
-    key = ("mesh", pose_index, pose.grid_index, round(pose.com_height_m, 9), settings.sitting.seat_depth_cell_m)
-    got = entry[1].get(key)
-    if got is None:
-        got = entry[1][key] = support.pose_mesh_surface(obj, pose, cell_m=settings.sitting.seat_depth_cell_m)
-    return got
+        _SURFACES.clear()
+        entry = _SURFACES[id(obj)] = (weakref.ref(obj), {})
+    return entry[1]
 
 
 # ---------------------------------------------------------------------- running many trials

@@ -270,15 +270,17 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     return out
 
 
+def _obb_to_pose_frame(points_obb: np.ndarray, obj, R0: np.ndarray, com_height_m: float) -> np.ndarray:
+    """Points (n, 3) of the OBB frame in the pose frame of R0 with the COM at ``com_height_m``."""
+    out = np.asarray(points_obb, float) @ R0.T
+    out[:, 2] += com_height_m - float((R0 @ obj.com_obb_m)[2])
+    return out
+
+
 def pose_triangles(obj, R0: np.ndarray, com_height_m: float) -> np.ndarray:
     """Every hull face (t, 3, 3) in the pose frame (see module docstring)."""
     R0 = np.asarray(R0)
-    dz = com_height_m - float((R0 @ obj.com_obb_m)[2])
-    out = []
-    for v, f in obj.hulls:
-        w = np.asarray(v) @ R0.T
-        w[:, 2] += dz
-        out.append(w[np.asarray(f)])
+    out = [_obb_to_pose_frame(v, obj, R0, com_height_m)[np.asarray(f)] for v, f in obj.hulls]
     return np.concatenate(out) if out else np.zeros((0, 3, 3))
 
 
@@ -295,10 +297,8 @@ def pose_mesh_surface(obj, pose, cell_m: float = 0.01) -> TopSurface:
     seat faces may point down, and a hole the hulls close (a toilet's bowl, a basin) must show.
     """
     roll, pitch = pose.roll_pitch
-    R0 = R_from_euler(roll, pitch, 0.0)
-    w = np.asarray(obj.vertices_obb_m, float) @ R0.T
-    w[:, 2] += pose.com_height_m - float((R0 @ obj.com_obb_m)[2])
-    tri = w[np.asarray(obj.faces)]
+    tri = _obb_to_pose_frame(obj.vertices_obb_m, obj, R_from_euler(roll, pitch, 0.0),
+                             pose.com_height_m)[np.asarray(obj.faces)]
     n_z = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])[:, 2]
     tri[n_z < 0] = tri[n_z < 0][:, ::-1]
     return top_surface(tri, cell_m)
@@ -311,10 +311,7 @@ def to_pose_frame(points_world: np.ndarray, obj, R_world_obb: np.ndarray, com_wo
     p = np.asarray(points_world, float).reshape(-1, 3)
     p_obb = (p - np.asarray(com_world_m)) @ np.asarray(R_world_obb) + obj.com_obb_m
     roll, pitch = pose.roll_pitch
-    R0 = R_from_euler(roll, pitch, 0.0)
-    out = p_obb @ R0.T
-    out[:, 2] += pose.com_height_m - float((R0 @ obj.com_obb_m)[2])
-    return out
+    return _obb_to_pose_frame(p_obb, obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m)
 
 
 def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float, bridge_m: float = 0.04) -> np.ndarray:
@@ -394,16 +391,15 @@ def seat_hole_radius_m(surface: TopSurface, point_m, depth_m: float) -> float:
     if not np.isfinite(p[:3]).all():
         return float("nan")
     with np.errstate(invalid="ignore"):
-        deep = np.pad(~(surface.height_m >= p[2] - depth_m), 1, constant_values=True)  # NaN: deep
-    i = int(np.rint((p[0] - surface.x0) / surface.cell_m)) + 1
-    j = int(np.rint((p[1] - surface.y0) / surface.cell_m)) + 1
-    if not (0 < i < deep.shape[0] - 1 and 0 < j < deep.shape[1] - 1) or not deep[i, j]:
+        deep = ~(surface.height_m >= p[2] - depth_m)  # NaN: nothing there, deep
+    if not lookup(surface, deep, p[:2])[0] > 0.5:  # over the surface, or off the map (in front of it)
         return 0.0
-    parts, _ = label(deep)
-    hole = parts == parts[i, j]
-    if hole[0].any() or hole[-1].any() or hole[:, 0].any() or hole[:, -1].any():
+    # A ring of deep cells around the map joins every region that reaches its edge into one.
+    parts, _ = label(np.pad(deep, 1, constant_values=True))
+    at = lookup(surface, parts[1:-1, 1:-1], p[:2])[0]
+    if at == parts[0, 0]:
         return 0.0
-    return float(distance_transform_edt(hole).max() * surface.cell_m)
+    return float(distance_transform_edt(parts == at).max() * surface.cell_m)
 
 
 def lookup(surface: TopSurface, values: np.ndarray, xy: np.ndarray) -> np.ndarray:
