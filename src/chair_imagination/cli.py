@@ -1,4 +1,4 @@
-"""Command line: ``chair-imagination classify | evaluate | calibrate | synth | cache``.
+"""Command line: ``chair-imagination classify | evaluate | calibrate | rescore | synth | cache``.
 
 Also ``python -m chair_imagination``.  Exit codes: 0 success, 2 bad input or settings (one line
 on stderr), 1 internal error; ``evaluate`` exits 3 when the run finished but some objects got no
@@ -346,6 +346,93 @@ def calibrate(
         f"training objects right: {report['right_before']} -> {report['right_after']} of {report['n_objects']}\n"
         + "thresholds: " + ", ".join(f"{k}={v:g}" for k, v in p.items()) + "\n"
         + f"wrote {out}\n")
+
+
+def _parse_set(items: list[str]) -> dict:
+    """``section.key=value`` pairs as a nested dict; values read as TOML (``4``, ``0.3``,
+    ``[0.3, 0.65]``, ``"paper"``), else as a bare string."""
+    import tomllib
+
+    out: dict = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot or not name:
+            raise ValueError(f"--set {item!r}: expected SECTION.NAME=VALUE (e.g. affordance.P_thr=4)")
+        try:
+            value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw.strip()
+        out.setdefault(section, {})[name] = value
+    return out
+
+
+@app.command()
+def rescore(
+    run: Path = typer.Argument(..., help="A run folder written by `evaluate` (results.jsonl, run.json, trials/)."),
+    settings_file: Optional[Path] = typer.Option(
+        None, "--settings", help="TOML settings to re-decide with (default: the run's own; a file without a preset key starts from the run's preset)."),
+    set_: list[str] = typer.Option([], "--set", help="SECTION.NAME=VALUE on top, e.g. affordance.P_thr=4 "
+                                   "(repeatable; affordance and decision thresholds only)."),
+    json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object."),
+):
+    """Re-decide a finished evaluation under other thresholds, from its stored trials (no simulation).
+
+    Prints the run's metrics and the variant's, and every object whose verdict, N or
+    candidate pose changes.  Settings that change the simulation (body, drops, engine, early
+    stops) are refused: run `evaluate` again for those.
+    """
+    _reserve_stdout()
+    import json
+
+    from .evaluation.rescore import rescore_run, run_settings
+    from .io import InputError
+    from .settings import Settings, SettingsError
+
+    try:
+        variant = run_settings(run)
+        if settings_file is not None:  # the file's values over its own preset, else the run's
+            variant = Settings.from_toml(settings_file, base=variant.preset_name)
+        if set_:
+            variant = variant.replace(**_parse_set(set_))
+        out = rescore_run(run, variant)
+    except (InputError, SettingsError, ValueError) as exc:
+        raise _fail(str(exc))
+    if json_out:
+        sys.stdout.write(json.dumps(out, default=float) + "\n")
+        return
+    sys.stdout.write(_rescore_text(out))
+
+
+def _rescore_text(out: dict) -> str:
+    """``rescore``'s human-readable summary."""
+    def fmt(v) -> str:
+        return "-" if v is None else f"{v:.3f}"
+
+    m0, m1 = out["metrics"]["run"], out["metrics"]["variant"]
+    lines = [f"{out['run']}: {out['n_rescored']} of {out['n_objects']} objects re-scored from their stored trials "
+             f"(the run's settings give {out['run_reproduced']} of them their stored verdict, N and S)"]
+    changed = out["settings_changed"]
+    lines.append("changed: " + (", ".join(f"{k} {v[0]} -> {v[1]}" for k, v in changed.items()) or "nothing"))
+    rows = [("accuracy", "accuracy"), ("precision", "precision"), ("recall", "recall"), ("AP", "average_precision")]
+    lines.append(f"{'':24s}{'run':>10s}{'variant':>10s}")
+    for name, key in rows:
+        lines.append(f"{name:24s}{fmt(m0.get(key)):>10s}{fmt(m1.get(key)):>10s}")
+    for name, key in (("pose precision", "precision"), ("pose recall", "recall")):
+        lines.append(f"{name:24s}{fmt((m0.get('pose') or {}).get(key)):>10s}{fmt((m1.get('pose') or {}).get(key)):>10s}")
+    lines.append(f"{len(out['changes'])} object(s) change:")
+    for c in out["changes"]:
+        verdict = " -> ".join("chair" if v else "non-chair" for v in c["is_chair"])
+        pose = "" if c["pose_right"] is None or c["label"] != "chair" else \
+            "  pose " + " -> ".join("right" if v else "wrong" for v in c["pose_right"])
+        lines.append(f"  {c['file']} ({c['label']}{', ' + c['category'] if c.get('category') else ''}): "
+                     f"N {c['correct_sittings'][0]} -> {c['correct_sittings'][1]}, "
+                     f"S {c['sitting_quality'][0]:.2f} -> {c['sitting_quality'][1]:.2f}, {verdict}{pose}")
+    if out["approximate"]:
+        lines.append("note: the run used trial-skipping shortcuts (" + ", ".join(out["trial_skipping_shortcuts"])
+                     + "); the trials they left unsimulated stay so, and a looser test can gain only where "
+                     "trials exist")
+    return "\n".join(lines) + "\n"
 
 
 @app.command()

@@ -3,7 +3,8 @@
 ``evaluate(dataset, out_dir, settings)`` classifies every object of a ``labels.csv`` into a
 resumable run folder (:mod:`.run`), one crash-contained process per object
 (:mod:`.executors`, or :mod:`.ray` on a cluster), and writes its metrics (:mod:`.metrics`) and
-``report.html`` (:mod:`.report`); :mod:`.calibrate` re-tunes the thresholds on a training run.
+``report.html`` (:mod:`.report`); :mod:`.calibrate` re-tunes the thresholds on a training run,
+and :mod:`.rescore` re-decides a finished run under other thresholds.
 """
 
 from .dataset import DatasetRow, read_labels

@@ -32,7 +32,7 @@ from .metrics import pose_correct
 from .results import read_results
 from .run import evaluate
 
-__all__ = ["ObjectTrials", "load_training_data", "rescore", "calibrate_thresholds", "calibrate",
+__all__ = ["ObjectTrials", "load_training_data", "object_trials", "candidate", "rescore", "calibrate_thresholds", "calibrate",
            "AFFORDANCE_GRID", "DECISION_GRID"]
 
 #: Candidate values searched for the affordance thresholds (paper defaults included).
@@ -75,23 +75,31 @@ def load_training_data(run_dir: Path) -> list[ObjectTrials]:
     """Pair each results line with its trial file; objects that failed are left out."""
     out = []
     for row in read_results(run_dir):
-        if row.get("error"):
-            continue
-        path = Path(run_dir) / "trials" / (safe_id(row["file"]) + ".npz")
-        if not path.exists():
-            continue
-        with np.load(path) as d:
-            out.append(ObjectTrials(
-                file=row["file"], label=row["label"],
-                up_true=np.asarray(row["up_true"]) if row.get("up_true") else None,
-                pose_up=[p["up_in_mesh_frame"] for p in row["stable_poses"]],
-                pose_index=d["pose_index"], joint_positions=d["joint_positions"], scored_axes=d["scored_axes"],
-                contact_counts=d["contact_counts"], thigh_z=d["thigh_z"], n_poses=int(d["n_poses"]),
-                thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None,
-                back_width=d["back_width"] if "back_width" in d.files else None,
-                seat_width=d["seat_width"] if "seat_width" in d.files else None,
-                seat_hole_radius=d["seat_hole_radius"] if "seat_hole_radius" in d.files else None))
+        o = object_trials(run_dir, row)
+        if o is not None:
+            out.append(o)
     return out
+
+
+def object_trials(run_dir: Path, row: dict) -> ObjectTrials | None:
+    """One result line's stored trials (``run_dir/trials/<id>.npz``), or None when the object
+    failed or its trial file is missing."""
+    if row.get("error"):
+        return None
+    path = Path(run_dir) / "trials" / (safe_id(row["file"]) + ".npz")
+    if not path.exists():
+        return None
+    with np.load(path) as d:
+        return ObjectTrials(
+            file=row["file"], label=row["label"],
+            up_true=np.asarray(row["up_true"]) if row.get("up_true") else None,
+            pose_up=[p["up_in_mesh_frame"] for p in row["stable_poses"]],
+            pose_index=d["pose_index"], joint_positions=d["joint_positions"], scored_axes=d["scored_axes"],
+            contact_counts=d["contact_counts"], thigh_z=d["thigh_z"], n_poses=int(d["n_poses"]),
+            thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None,
+            back_width=d["back_width"] if "back_width" in d.files else None,
+            seat_width=d["seat_width"] if "seat_width" in d.files else None,
+            seat_hole_radius=d["seat_hole_radius"] if "seat_hole_radius" in d.files else None)
 
 
 def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
@@ -102,10 +110,10 @@ def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
     return J, L, H, o.contact_counts
 
 
-def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
-            axes_ref=None, arrays=None):
-    """(N_cand, S_cand, pose_ok) of an object under affordance settings ``a`` (the pipeline's
-    rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
+def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
+              axes_ref=None, arrays=None) -> tuple[int | None, int, float]:
+    """(candidate pose index or None, N_cand, S_cand) of an object under affordance settings ``a``
+    (the pipeline's rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
     J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
     correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
@@ -116,11 +124,19 @@ def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tria
         scores.append(affordance.summarise_pose(J[m], L[m], H[m], correct[m]) if m.any() else None)
     cand = affordance.select_candidate(scores, height_mean)
     if cand is None:
-        return 0, 0.0, False
+        return None, 0, 0.0
     p = scores[cand]
-    S = affordance.sitting_quality(p, quality)
+    return cand, p.N, affordance.sitting_quality(p, quality)
+
+
+def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
+            axes_ref=None, arrays=None):
+    """(N_cand, S_cand, pose_ok) of an object under affordance settings ``a`` (see :func:`candidate`)."""
+    cand, N, S = candidate(o, a, height_mean, quality, axes_ref, arrays)
+    if cand is None:
+        return 0, 0.0, False
     ok = o.up_true is None or pose_correct(o.pose_up[cand], o.up_true)
-    return p.N, S, ok
+    return N, S, ok
 
 
 def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
