@@ -111,3 +111,20 @@ def test_simplify_many_parts_is_vectorised_and_keeps_small_parts():
     parts = sorted(out.split(only_watertight=False), key=lambda p: len(p.faces))
     assert len(parts) == 2 and len(parts[0].faces) == 12 and np.allclose(parts[0].bounds, box.bounds)
     assert 2_000 <= len(parts[1].faces) <= 5_500
+
+
+def test_refined_hulls_are_cached_per_seed(tmp_path):
+    """The refinement samples the mesh's surface with the seed, so another seed must not reuse
+    the cached hulls of the first (a verdict would depend on what the cache held)."""
+    from chair_imagination.preprocess import _hull, refined_hulls
+
+    s = PreprocessSettings(cache_dir=str(tmp_path))
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=b) for b in (
+        [[-0.4, -0.4, 0.0], [0.4, 0.4, 0.4]], [[-0.4, -0.4, 0.4], [-0.3, 0.4, 0.8]],
+        [[0.3, -0.4, 0.4], [0.4, 0.4, 0.8]], [[-0.3, 0.3, 0.4], [0.3, 0.4, 0.8]])])
+    hulls = [_hull(mesh.vertices)]
+    first = refined_hulls(mesh, hulls, s, seed=0)
+    assert not first[2] and refined_hulls(mesh, hulls, s, seed=0)[2]
+    other = refined_hulls(mesh, hulls, s, seed=1)
+    assert not other[2]  # computed with its own samples, not read from seed 0's entry
+    assert refined_hulls(mesh, hulls, s, seed=1)[2]

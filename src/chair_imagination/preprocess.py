@@ -491,11 +491,12 @@ def refined_hulls(mesh_obb, hulls, s: PreprocessSettings, *, seed: int = 0, refi
     from . import fidelity
 
     f = fidelity_settings(s)
-    key = hashlib.sha256((_cache_key(mesh_obb, s, seed) + json.dumps(
-        {"refine": dataclasses.asdict(f) if refine else False, "version": fidelity.REFINE_VERSION,
-         "n": len(hulls),
-         "hulls": hashlib.sha256(b"".join(np.ascontiguousarray(v, "<f8").tobytes() for v, _ in hulls)).hexdigest()},
-        sort_keys=True)).encode()).hexdigest()[:32]
+    spec = {"refine": dataclasses.asdict(f) if refine else False, "version": fidelity.REFINE_VERSION,
+            "n": len(hulls),
+            "hulls": hashlib.sha256(b"".join(np.ascontiguousarray(v, "<f8").tobytes() for v, _ in hulls)).hexdigest()}
+    if seed != 0:  # the refinement samples the surface with it (absent for 0: earlier entries stay valid)
+        spec["seed"] = int(seed)
+    key = hashlib.sha256((_cache_key(mesh_obb, s, seed) + json.dumps(spec, sort_keys=True)).encode()).hexdigest()[:32]
     path = cache_dir(s) / f"{key}-{'refined' if refine else 'measured'}.npz"
     if s.cache and path.exists():
         try:
