@@ -95,6 +95,12 @@ def test_a_stricter_contact_test_removes_sittings_and_a_looser_rule_adds_chairs(
     assert (pose["true_positives"], pose["false_positives"]) == (1, 1)
 
 
+def test_a_damaged_trial_file_keeps_its_stored_line(run_dir):
+    (run_dir / "trials" / f"{safe_id('b.obj')}.npz").write_bytes(b"not a zip")
+    out = rescore_run(run_dir, Settings().replace(decision={"N_thr": 3}))
+    assert out["n_rescored"] == 1 and [c["file"] for c in out["changes"]] == ["a.obj"]
+
+
 def test_settings_that_change_the_simulation_are_refused(run_dir):
     base = Settings()
     assert simulation_changes(base, base.replace(affordance={"J_thr": 1.0}, decision={"S_thr": 2.0})) == []

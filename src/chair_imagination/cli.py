@@ -371,7 +371,8 @@ def _parse_set(items: list[str]) -> dict:
 def rescore(
     run: Path = typer.Argument(..., help="A run folder written by `evaluate` (results.jsonl, run.json, trials/)."),
     settings_file: Optional[Path] = typer.Option(
-        None, "--settings", help="TOML settings to re-decide with (default: the run's own; a file without a preset key starts from the run's preset)."),
+        None, "--settings", help="TOML settings to re-decide with (default: the run's own; a file without "
+                                 "a preset key starts from the run's preset)."),
     set_: list[str] = typer.Option([], "--set", help="SECTION.NAME=VALUE on top, e.g. affordance.P_thr=4 "
                                    "(repeatable; affordance and decision thresholds only)."),
     json_out: bool = typer.Option(False, "--json", help="Print exactly one JSON object."),
@@ -418,8 +419,9 @@ def _rescore_text(out: dict) -> str:
     lines.append(f"{'':24s}{'run':>10s}{'variant':>10s}")
     for name, key in rows:
         lines.append(f"{name:24s}{fmt(m0.get(key)):>10s}{fmt(m1.get(key)):>10s}")
+    p0, p1 = m0.get("pose") or {}, m1.get("pose") or {}
     for name, key in (("pose precision", "precision"), ("pose recall", "recall")):
-        lines.append(f"{name:24s}{fmt((m0.get('pose') or {}).get(key)):>10s}{fmt((m1.get('pose') or {}).get(key)):>10s}")
+        lines.append(f"{name:24s}{fmt(p0.get(key)):>10s}{fmt(p1.get(key)):>10s}")
     lines.append(f"{len(out['changes'])} object(s) change:")
     for c in out["changes"]:
         verdict = " -> ".join("chair" if v else "non-chair" for v in c["is_chair"])

@@ -32,8 +32,8 @@ from .metrics import pose_correct
 from .results import read_results
 from .run import evaluate
 
-__all__ = ["ObjectTrials", "load_training_data", "object_trials", "candidate", "rescore", "calibrate_thresholds", "calibrate",
-           "AFFORDANCE_GRID", "DECISION_GRID"]
+__all__ = ["ObjectTrials", "load_training_data", "object_trials", "candidate", "rescore", "calibrate_thresholds",
+           "calibrate", "AFFORDANCE_GRID", "DECISION_GRID"]
 
 #: Candidate values searched for the affordance thresholds (paper defaults included).
 AFFORDANCE_GRID = {

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ from .calibrate import candidate, object_trials
 from .metrics import compute_metrics, pose_correct
 from .results import read_results
 
-__all__ = ["RESCORABLE", "simulation_changes", "run_settings", "rescore_run"]
+__all__ = ["RESCORABLE", "setting_changes", "simulation_changes", "run_settings", "rescore_run"]
 
 #: Settings that only score and decide: re-applying them to stored trials gives what a new run
 #: would (up to the trial-skipping shortcuts, see the module docstring).  The rest of
@@ -117,7 +118,7 @@ def rescore_run(run_dir: Path, variant: Settings) -> dict[str, Any]:
 
     Returns a JSON-ready dict: ``settings_changed`` (dotted name -> [run's, variant's]),
     ``n_objects``, ``n_rescored`` (objects with stored trials; the others, errors and objects
-    without a trial file, keep their stored line in both columns), ``run_reproduced`` (how many
+    without a readable trial file, keep their stored line in both columns), ``run_reproduced`` (how many
     re-scored objects get exactly their stored verdict, N and S under the run's settings),
     ``approximate`` (the run used trial-skipping shortcuts), ``metrics`` (``run`` and ``variant``,
     as :func:`~chair_imagination.evaluation.metrics.compute_metrics`) and ``changes`` (one entry per
@@ -138,7 +139,10 @@ def rescore_run(run_dir: Path, variant: Settings) -> dict[str, Any]:
     rows_run, rows_var, changes = [], [], []
     n_rescored = reproduced = 0
     for r in rows:
-        o = object_trials(run_dir, r)
+        try:
+            o = object_trials(run_dir, r)
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile):  # a damaged trial file: keep the line
+            o = None
         if o is None:
             rows_run.append(r)
             rows_var.append(r)
