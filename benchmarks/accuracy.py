@@ -1,7 +1,7 @@
 """Accuracy benchmark: fixed synthetic sets, the dev set and the messy set, one configuration.
 
     python benchmarks/accuracy.py [--preset fast] [--settings FILE.toml] [--engine pybullet]
-                                  [--workers 2] [--synthetic-n 240]
+                                  [--workers 2] [--synthetic-n 240] [--seed 1]
                                   [--sets synthetic,soup,dev,messy-tune] [--tag T]
 
 Sets: ``synthetic`` (generated with a fixed seed, 2026: 240 objects, 35 % chairs, every style
@@ -75,14 +75,20 @@ def main() -> None:
                     help="comma-separated: synthetic, soup, dev, messy-tune, messy-test, messy2, messy3, messy4")
     ap.add_argument("--skip-dev", action="store_true", help="(same as leaving dev out of --sets)")
     ap.add_argument("--skip-synthetic", action="store_true", help="(same as leaving synthetic out of --sets)")
+    ap.add_argument("--seed", type=int, default=None,
+                    help="the settings' seed (the hull refinement's samples): a second seed shows which verdicts "
+                         "the draw decides (docs/design.md); the run folders get -seed<N>")
     ap.add_argument("--tag", default="", help="suffix of the run folders")
     args = ap.parse_args()
 
     s = Settings.from_toml(args.settings, base=args.preset) if args.settings else Settings.preset(args.preset)
     if args.engine:
         s = s.replace(engine=args.engine)
+    if args.seed is not None:
+        s = s.replace(seed=args.seed)
     day = dt.date.today().isoformat()
-    name = f"{s.preset_name}-{s.engine}" + (f"-{args.tag}" if args.tag else "")
+    name = (f"{s.preset_name}-{s.engine}" + (f"-seed{s.seed}" if s.seed else "")
+            + (f"-{args.tag}" if args.tag else ""))
     wanted = [x.strip() for x in args.sets.split(",") if x.strip()]
     wanted = [x for x in wanted if not (x == "dev" and args.skip_dev) and not (x == "synthetic" and args.skip_synthetic)]
     sets = []
