@@ -386,12 +386,13 @@ def rescore(
     _reserve_stdout()
     import json
 
-    from .evaluation.rescore import rescore_run, run_settings
+    from .evaluation.rescore import rescore_run
+    from .evaluation.results import read_run_settings
     from .io import InputError
     from .settings import Settings, SettingsError
 
     try:
-        variant = run_settings(run)
+        variant = read_run_settings(run)
         if settings_file is not None:  # the file's values over its own preset, else the run's
             variant = Settings.from_toml(settings_file, base=variant.preset_name)
         if set_:

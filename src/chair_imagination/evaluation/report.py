@@ -20,6 +20,7 @@ from .._proc import atomic_write_text, safe_id, to_jsonable
 from ..affordance import decide, explain
 from ..settings import Settings
 from .metrics import pose_error_deg
+from .results import read_run_settings
 
 __all__ = ["write_plots", "write_report", "summary_text"]
 
@@ -360,19 +361,16 @@ def _rule_section(settings) -> str:
 
 def _run_settings(rows: list[dict], out_dir: Path):
     """The run's Settings: from run.json, else from a result line (None if neither holds them)."""
-
-    candidates = []
     try:
-        candidates.append(json.loads((out_dir / "run.json").read_text()).get("settings"))
-    except (OSError, ValueError, AttributeError):
+        return read_run_settings(out_dir)
+    except Exception:  # noqa: BLE001 - no run.json, or an older version's settings: try a result line
         pass
-    candidates += [r.get("settings") for r in rows[:1]]
-    for c in candidates:
-        if isinstance(c, dict):
-            try:
-                return Settings.from_dict(c)
-            except Exception:  # noqa: BLE001 - a report of an older version's settings: no rule shown
-                continue
+    c = rows[0].get("settings") if rows else None
+    if isinstance(c, dict):
+        try:
+            return Settings.from_dict(c)
+        except Exception:  # noqa: BLE001 - a report of an older version's settings: no rule shown
+            pass
     return None
 
 

@@ -17,19 +17,18 @@ trials exist (a lower bound of what a new run would find).
 from __future__ import annotations
 
 import copy
-import json
 import zipfile
 from pathlib import Path
 from typing import Any
 
 from .. import affordance
 from ..io import InputError
-from ..settings import TRIAL_SKIPPING_SHORTCUTS, Settings, SettingsError
+from ..settings import TRIAL_SKIPPING_SHORTCUTS, Settings
 from .calibrate import candidate, object_trials
 from .metrics import compute_metrics, pose_correct
-from .results import read_results
+from .results import read_results, read_run_settings
 
-__all__ = ["RESCORABLE", "setting_changes", "simulation_changes", "run_settings", "rescore_run"]
+__all__ = ["RESCORABLE", "setting_changes", "simulation_changes", "rescore_run"]
 
 #: Settings that only score and decide: re-applying them to stored trials gives what a new run
 #: would (up to the trial-skipping shortcuts, see the module docstring).  The rest of
@@ -63,30 +62,12 @@ def setting_changes(base: Settings, variant: Settings) -> dict[str, tuple[Any, A
             if a.get(k) != b.get(k) and k.split(".")[0] not in _IGNORED}
 
 
-def simulation_changes(base: Settings, variant: Settings) -> list[str]:
+def simulation_changes(base: Settings, variant: Settings, changed: dict | None = None) -> list[str]:
     """The dotted names of the settings that differ between ``base`` and ``variant`` and would
-    change the simulation (so that stored trials cannot answer for them)."""
-    out = []
-    for key in setting_changes(base, variant):
-        section, _, name = key.partition(".")
-        if name.split(".")[0] not in RESCORABLE.get(section, ()):
-            out.append(key)
-    return out
-
-
-def run_settings(run_dir: Path) -> Settings:
-    """The settings a run folder was made with (its ``run.json``)."""
-    path = Path(run_dir) / "run.json"
-    try:
-        data = json.loads(path.read_text())["settings"]
-    except FileNotFoundError:
-        raise InputError(f"{path}: not found (is {run_dir} a folder written by `evaluate`?)") from None
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise InputError(f"{path}: not a run description ({exc})") from None
-    try:
-        return Settings.from_dict(data)
-    except SettingsError as exc:
-        raise InputError(f"{path}: {exc}") from None
+    change the simulation (so that stored trials cannot answer for them); ``changed``: their
+    :func:`setting_changes`, when already at hand."""
+    changed = setting_changes(base, variant) if changed is None else changed
+    return [k for k in changed if k.partition(".")[2] not in RESCORABLE.get(k.partition(".")[0], ())]
 
 
 def _decide(o, s: Settings) -> dict[str, Any]:
@@ -128,8 +109,9 @@ def rescore_run(run_dir: Path, variant: Settings) -> dict[str, Any]:
     needs a new simulation.
     """
     run_dir = Path(run_dir)
-    base = run_settings(run_dir)
-    sim = simulation_changes(base, variant)
+    base = read_run_settings(run_dir)
+    changed = setting_changes(base, variant)
+    sim = simulation_changes(base, variant, changed)
     if sim:
         raise InputError(f"{run_dir}: {', '.join(sim)} change{'s' if len(sim) == 1 else ''} the simulation, "
                          "which stored trials cannot answer for: run `evaluate` again with those settings")
@@ -168,7 +150,7 @@ def rescore_run(run_dir: Path, variant: Settings) -> dict[str, Any]:
     skipping = [k for k in TRIAL_SKIPPING_SHORTCUTS if getattr(base.sitting, k, False)]
     return {
         "run": str(run_dir),
-        "settings_changed": {k: list(v) for k, v in setting_changes(base, variant).items()},
+        "settings_changed": {k: list(v) for k, v in changed.items()},
         "n_objects": len(rows), "n_rescored": n_rescored, "run_reproduced": reproduced,
         "approximate": bool(skipping), "trial_skipping_shortcuts": skipping,
         "metrics": {"run": compute_metrics(rows_run), "variant": compute_metrics(rows_var)},

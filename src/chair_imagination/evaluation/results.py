@@ -13,11 +13,29 @@ import numpy as np
 
 from .._proc import atomic_write_bytes, to_jsonable
 from ..affordance import CONTACT_LINKS
+from ..io import InputError
+from ..settings import Settings, SettingsError
 
 if TYPE_CHECKING:
     from ..pipeline import Imagination
 
-__all__ = ["ResultStore", "read_results", "save_trials"]
+__all__ = ["ResultStore", "read_results", "read_run_settings", "save_trials"]
+
+
+def read_run_settings(run_dir: Path) -> Settings:
+    """The Settings a run folder was made with (its ``run.json``).  Raises InputError naming the
+    file when it is missing or does not hold settings this version reads."""
+    path = Path(run_dir) / "run.json"
+    try:
+        data = json.loads(path.read_text())["settings"]
+    except FileNotFoundError:
+        raise InputError(f"{path}: not found (is {run_dir} a folder written by `evaluate`?)") from None
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: not a run description ({exc})") from None
+    try:
+        return Settings.from_dict(data)
+    except SettingsError as exc:
+        raise InputError(f"{path}: {exc}") from None
 
 
 def save_trials(im: "Imagination", path: Path) -> None:
