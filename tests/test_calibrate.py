@@ -47,7 +47,7 @@ def test_calibration_lowers_N_thr_when_training_chairs_sit_rarely():
 
 
 def test_saved_trials_keep_every_contact_count_and_objects_without_trials(tmp_path):
-    """A trial's eight contact counts, its back width and its seat widths survive the trial file; an object whose
+    """A trial's eight contact counts, its back width and its seat measures survive the trial file; an object whose
     poses were all skipped (no trials) still writes one."""
     from types import SimpleNamespace
 
@@ -57,7 +57,7 @@ def test_saved_trials_keep_every_contact_count_and_objects_without_trials(tmp_pa
     t = SimpleNamespace(joint_positions=np.zeros(18), scored_axes=np.tile(KEY_AXES, (1, 1)),
                         contact_counts=(0, 0, 2, 2, 1, 0, 1, 0), thigh_contact_z_m=(0.45, 0.45),
                         thigh_seat_depth_m=(0.1, 0.1), back_width_m=0.37, seat_width_m=0.42,
-                        seat_hole_radius_m=0.12)
+                        seat_hole_radius_m=0.12, seat_hollow_depth_m=0.21)
     for name, trials in (("one", (t,)), ("none", ())):
         im = SimpleNamespace(outcomes=[SimpleNamespace(index=0, trials=trials, status="evaluated",
                                                        top_height_m=0.9)])
@@ -65,8 +65,10 @@ def test_saved_trials_keep_every_contact_count_and_objects_without_trials(tmp_pa
         with np.load(tmp_path / f"{name}.npz") as d:
             assert d["contact_counts"].shape == (len(trials), len(CONTACT_LINKS))
             assert d["back_width"].shape == d["seat_width"].shape == d["seat_hole_radius"].shape == (len(trials),)
+            assert d["seat_hollow_depth"].shape == (len(trials),)
             if trials:
                 assert tuple(d["contact_counts"][0]) == t.contact_counts
                 assert d["back_width"][0] == 0.37
                 assert d["seat_width"][0] == 0.42
                 assert d["seat_hole_radius"][0] == 0.12
+                assert d["seat_hollow_depth"][0] == 0.21

@@ -161,8 +161,8 @@ def seat_depths(thigh_seat_depth_m: ArrayLike) -> np.ndarray:
 
 def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: ArrayLike, s: AffordanceSettings,
                      thigh_seat_depth_m: ArrayLike | None = None, back_width_m: ArrayLike | None = None,
-                     seat_width_m: ArrayLike | None = None, seat_hole_radius_m: ArrayLike | None = None
-                     ) -> np.ndarray:
+                     seat_width_m: ArrayLike | None = None, seat_hole_radius_m: ArrayLike | None = None,
+                     seat_hollow_depth_m: ArrayLike | None = None) -> np.ndarray:
     """Which trials (n,) are correct sittings: J < J_thr, L < L_thr, H_min < H < H_max, the
     contact rule, (when ``s.min_seat_depth_m`` > 0) both thighs that far inside the seat, and
     (when ``s.min_back_width_m`` > 0) the back held by something at least that wide (``back_width_m``
@@ -170,7 +170,9 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
     a seat at least that wide under the thighs (``seat_width_m`` (n,); NaN, no thigh contact or no
     facing, is left to the other tests), and (when ``s.max_seat_hole_radius_m`` > 0) no hole at least
     that big in radius under the hips (``seat_hole_radius_m`` (n,); NaN, no thigh contact, is left to
-    the other tests).  The "back" rule's arms count only
+    the other tests), and (when ``s.max_seat_hollow_depth_m`` > 0) no closed hollow at least that
+    deep under a lid under the hips (``seat_hollow_depth_m`` (n,), the same way).  The "back" rule's
+    arms count only
     at sitting heights within ``s.arm_back_height_m``."""
     H_m = np.asarray(H_m, float)
     contacts = contacts_ok_all(counts, s.contact_rule, s.P_thr)
@@ -186,6 +188,8 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
         ok &= ~(np.asarray(seat_width_m, float).reshape(-1) < s.min_seat_width_m)
     if s.max_seat_hole_radius_m > 0 and seat_hole_radius_m is not None:
         ok &= ~(np.asarray(seat_hole_radius_m, float).reshape(-1) >= s.max_seat_hole_radius_m)
+    if s.max_seat_hollow_depth_m > 0 and seat_hollow_depth_m is not None:
+        ok &= ~(np.asarray(seat_hollow_depth_m, float).reshape(-1) >= s.max_seat_hollow_depth_m)
     return ok
 
 
@@ -248,7 +252,7 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
                 thigh_z_m: Sequence[float], s: AffordanceSettings, q_key: ArrayLike, axes_ref: ArrayLike,
                 thigh_seat_depth_m: Sequence[float] = (math.inf, math.inf),
                 back_width_m: float = math.nan, seat_width_m: float = math.nan,
-                seat_hole_radius_m: float = math.nan) -> TrialScore:
+                seat_hole_radius_m: float = math.nan, seat_hollow_depth_m: float = math.nan) -> TrialScore:
     """Score one trial's resultant configuration against C_key.
 
     Parameters
@@ -277,6 +281,9 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
     seat_hole_radius_m : float
         The radius of the hole under the hips (m; 0: none; NaN: unknown); checked against
         ``s.max_seat_hole_radius_m`` when that is positive.
+    seat_hollow_depth_m : float
+        The depth of the closed hollow under a lid under the hips (m; 0: none; NaN: unknown);
+        checked against ``s.max_seat_hollow_depth_m`` when that is positive.
     """
     J = joint_score(joint_positions, q_key, s.joint_weights, s.joint_threefold_lo, s.joint_threefold_hi)
     L = link_score(scored_axes, axes_ref, s.link_weights, s.link_threefold)
@@ -285,7 +292,7 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
     depth = [_float_or_nan(v) for v in thigh_seat_depth_m]
     correct = correct_sittings(np.array([J]), np.array([L]), np.array([H]), [counts], s, [depth],
                                [_float_or_nan(back_width_m)], [_float_or_nan(seat_width_m)],
-                               [_float_or_nan(seat_hole_radius_m)])[0]
+                               [_float_or_nan(seat_hole_radius_m)], [_float_or_nan(seat_hollow_depth_m)])[0]
     return TrialScore(J=J, L=L, H_m=H, contacts=counts, correct=bool(correct))
 
 
@@ -379,6 +386,10 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
     if a.max_seat_hole_radius_m > 0:
         sitting += (f"; the hips are not over a hole in the object (a bowl, a basin, an open box) "
                     f"{g(a.max_seat_hole_radius_m * 100)} cm or more in radius and {g(a.seat_hole_depth_m * 100)} cm deep")
+    if a.max_seat_hollow_depth_m > 0:
+        sitting += (f"; the hips do not rest on a lid {g(a.seat_lid_m[0] * 100)}–{g(a.seat_lid_m[1] * 100)} cm thick "
+                    f"over a closed hollow {g(a.max_seat_hollow_depth_m * 100)} cm or more deep (a closed toilet, "
+                    "a lidded box, a cabinet)")
     if a.contact_margin_m > 0:
         sitting += f" (contact points counted within {g(a.contact_margin_m * 1000)} mm)"
     height = "correct sittings" if d.candidate_height_mean == "correct_trials" else "trials"

@@ -110,8 +110,8 @@ _RANGES: dict[str, dict[str, object]] = {
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
         **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m",
-                         "min_seat_width_m", "max_seat_hole_radius_m"), _non_negative),
-        **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m"), _positive),
+                         "min_seat_width_m", "max_seat_hole_radius_m", "max_seat_hollow_depth_m"), _non_negative),
+        **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m", "seat_hollow_reach_m"), _positive),
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
@@ -653,6 +653,19 @@ class AffordanceSettings:
         than the buttocks bridge).
     seat_hole_depth_m : float
         How far (m) below the thighs a hole measured by ``max_seat_hole_radius_m`` starts (0.10).
+    max_seat_hollow_depth_m : float
+        When positive, a sitting is not correct when its hips rest on a lid over a closed hollow
+        at least this deep (m): at the trial's end, down the object's own mesh under the thighs'
+        mean contact point, a plate ``seat_lid_m`` thick over a gap that the object's walls close
+        on every side within ``seat_hollow_reach_m`` (``hollow.seat_hollow_depth_m``).  A closed
+        toilet's lid over its bowl, a lidded box, a cabinet's top: containers, not seats.  0 (the
+        paper): not checked.
+    seat_lid_m : (float, float)
+        How thick (m) the top under the thighs must be, at least and at most, to be a lid for
+        ``max_seat_hollow_depth_m``: a toilet's lid, a box's or a cabinet's top (1–5 cm), not a
+        cushion (thicker) nor a face drawn twice (thinner).
+    seat_hollow_reach_m : float
+        How far (m) from the middle of the gap under a lid the object's walls must close it.
     arm_back_height_m : (float, float)
         The sitting heights (m, exclusive) at which the "back" rule counts arms pushed forward as
         back support: a seat at knee height, from a short adult's (0.35 m) to the highest seat
@@ -666,6 +679,10 @@ class AffordanceSettings:
         if len(lo_hi) != 2 or not 0.0 <= lo_hi[0] < lo_hi[1]:
             raise ValueError(f"affordance.arm_back_height_m must be two heights 0 <= low < high (m), "
                              f"got {self.arm_back_height_m!r}")
+        lid = tuple(self.seat_lid_m)
+        if len(lid) != 2 or not 0.0 <= lid[0] < lid[1]:
+            raise ValueError(f"affordance.seat_lid_m must be two thicknesses 0 <= least < most (m), "
+                             f"got {self.seat_lid_m!r}")
 
     joint_weights: tuple[float, ...] = (
         0.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -698,6 +715,9 @@ class AffordanceSettings:
     seat_height_tolerance_m: float = 0.05
     max_seat_hole_radius_m: float = 0.0
     seat_hole_depth_m: float = 0.10
+    max_seat_hollow_depth_m: float = 0.0
+    seat_lid_m: tuple[float, ...] = (0.01, 0.05)
+    seat_hollow_reach_m: float = 0.5
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._proc import mp_context
-from . import affordance, backrest, support
+from . import affordance, backrest, hollow, support
 from . import agent as agent_mod
 from .settings import Settings, SittingSettings
 from .stability import R_from_euler, StablePose
@@ -108,6 +108,10 @@ class SittingTrial:
         which close it) lies under ``seat_point_m``: at least ``affordance.seat_hole_depth_m``
         deep and enclosed by the object on every side, as a toilet's bowl, a basin or an open box
         (``support.seat_hole_radius_m``); 0 over a seat, NaN without thigh contacts.
+    seat_hollow_depth_m : float
+        How deep a closed hollow in the object's own mesh lies under ``seat_point_m``, under a lid
+        ``affordance.seat_lid_m`` thick: a closed toilet's bowl, the inside of a lidded box
+        (``hollow.seat_hollow_depth_m``); 0 over a seat, NaN without thigh contacts.
     """
 
     spec: TrialSpec
@@ -125,6 +129,7 @@ class SittingTrial:
     back_width_m: float = float("nan")
     seat_width_m: float = float("nan")
     seat_hole_radius_m: float = float("nan")
+    seat_hollow_depth_m: float = float("nan")
 
 
 def yaw_of(yaw_index: int, s: SittingSettings) -> float:
@@ -336,11 +341,15 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     seat_hole = (support.seat_hole_radius_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
                                             settings.affordance.seat_hole_depth_m)
                  if on_seat else float("nan"))  # the mesh is rasterised only for poses where thighs land
+    a = settings.affordance
+    seat_hollow = (hollow.seat_hollow_depth_m(pose_hollow_mesh(obj, pose, spec.pose_index), seat_point, a.seat_lid_m,
+                                              a.seat_hollow_reach_m) if on_seat else float("nan"))
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
                         contact_counts=counts, thigh_contact_z_m=thigh_z,
                         base_position_m=world.agent_base_position(who), steps=steps, end=end,
                         thigh_seat_depth_m=tuple(seat_depth), seat_point_m=seat_point, facing_xy=facing,
-                        back_width_m=back_width, seat_width_m=seat_width, seat_hole_radius_m=seat_hole)
+                        back_width_m=back_width, seat_width_m=seat_width, seat_hole_radius_m=seat_hole,
+                        seat_hollow_depth_m=seat_hollow)
 
 
 def _hips_to_knees(link_pos_world: np.ndarray) -> np.ndarray:
@@ -403,6 +412,16 @@ def pose_mesh_surface(obj, pose: StablePose, pose_index: int, settings: Settings
     got = cache.get(key)
     if got is None:
         got = cache[key] = support.pose_mesh_surface(obj, pose, cell_m=settings.sitting.seat_depth_cell_m)
+    return got
+
+
+def pose_hollow_mesh(obj, pose: StablePose, pose_index: int):
+    """The mesh in a pose for line queries (``hollow.pose_mesh``), cached with the surfaces."""
+    cache = _surface_cache(obj)
+    key = ("lines", pose_index, pose.grid_index, round(pose.com_height_m, 9))
+    got = cache.get(key)
+    if got is None:
+        got = cache[key] = hollow.pose_mesh(obj, pose)
     return got
 
 
@@ -559,7 +578,7 @@ def score_trials(trials, settings: Settings) -> list[affordance.TrialScore]:
     axes_ref = agent_mod.link_reference_axes(a.link_reference)
     return [affordance.score_trial(t.joint_positions, t.scored_axes, t.contact_counts, t.thigh_contact_z_m, a,
                                    agent_mod.C_KEY, axes_ref, t.thigh_seat_depth_m, t.back_width_m,
-                                   t.seat_width_m, t.seat_hole_radius_m) for t in trials]
+                                   t.seat_width_m, t.seat_hole_radius_m, t.seat_hollow_depth_m) for t in trials]
 
 
 def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: TrialRunner,

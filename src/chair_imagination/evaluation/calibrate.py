@@ -69,6 +69,7 @@ class ObjectTrials:
     back_width: np.ndarray | None = None
     seat_width: np.ndarray | None = None
     seat_hole_radius: np.ndarray | None = None
+    seat_hollow_depth: np.ndarray | None = None
 
 
 def load_training_data(run_dir: Path) -> list[ObjectTrials]:
@@ -99,7 +100,8 @@ def object_trials(run_dir: Path, row: dict) -> ObjectTrials | None:
             thigh_seat_depth=d["thigh_seat_depth"] if "thigh_seat_depth" in d.files else None,
             back_width=d["back_width"] if "back_width" in d.files else None,
             seat_width=d["seat_width"] if "seat_width" in d.files else None,
-            seat_hole_radius=d["seat_hole_radius"] if "seat_hole_radius" in d.files else None)
+            seat_hole_radius=d["seat_hole_radius"] if "seat_hole_radius" in d.files else None,
+            seat_hollow_depth=d["seat_hollow_depth"] if "seat_hollow_depth" in d.files else None)
 
 
 def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
@@ -117,7 +119,7 @@ def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tr
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
     J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
     correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
-                                          o.seat_hole_radius)
+                                          o.seat_hole_radius, o.seat_hollow_depth)
     scores = []
     for k in range(o.n_poses):
         m = o.pose_index == k

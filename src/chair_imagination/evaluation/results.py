@@ -40,7 +40,7 @@ def read_run_settings(run_dir: Path) -> Settings:
 
 def save_trials(im: "Imagination", path: Path) -> None:
     """Per-trial raw scores of every evaluated pose (for re-scoring under other thresholds)."""
-    pose_idx, q, axes, counts, thigh_z, depth, back_w, seat_w, hole_r = [], [], [], [], [], [], [], [], []
+    pose_idx, q, axes, counts, thigh_z, depth, back_w, seat_w, hole_r, hollow = ([] for _ in range(10))
     for o in im.outcomes:
         for t in o.trials:
             pose_idx.append(o.index)
@@ -52,6 +52,7 @@ def save_trials(im: "Imagination", path: Path) -> None:
             back_w.append(t.back_width_m)
             seat_w.append(t.seat_width_m)
             hole_r.append(t.seat_hole_radius_m)
+            hollow.append(t.seat_hollow_depth_m)
     status = np.array([o.status for o in im.outcomes])
     tops = np.array([o.top_height_m for o in im.outcomes])
     buf = io.BytesIO()
@@ -62,6 +63,7 @@ def save_trials(im: "Imagination", path: Path) -> None:
                         back_width=np.array(back_w, float).reshape(-1),
                         seat_width=np.array(seat_w, float).reshape(-1),
                         seat_hole_radius=np.array(hole_r, float).reshape(-1),
+                        seat_hollow_depth=np.array(hollow, float).reshape(-1),
                         pose_status=status, top_height_m=tops,
                         n_poses=len(im.outcomes))
     atomic_write_bytes(path, buf.getvalue())
