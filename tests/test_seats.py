@@ -239,6 +239,8 @@ def test_seat_width_over_a_hole_is_zero_and_a_post_is_narrow():
     ("min_seat_width_m", 0.30, "seat_width_m", (0.45, 0.30, 0.20), 0.20),
     # A hole as big as the 0.05 m limit rejects, a smaller one does not.
     ("max_seat_hole_radius_m", 0.05, "seat_hole_radius_m", (0.0, 0.049, 0.05), 0.12),
+    # A hollow as deep as the 0.10 m limit rejects, a shallower one does not.
+    ("max_seat_hollow_depth_m", 0.10, "seat_hollow_depth_m", (0.0, 0.099, 0.10), 0.35),
 ])
 def test_a_seat_geometry_limit_rejects_only_when_set(limit, value, record, values, rejected_value):
     from chair_imagination.affordance import correct_sittings, score_trial

@@ -659,7 +659,8 @@ class AffordanceSettings:
         mean contact point, a plate ``seat_lid_m`` thick over a gap that the object's walls close
         on every side within ``seat_hollow_reach_m`` (``hollow.seat_hollow_depth_m``).  A closed
         toilet's lid over its bowl, a lidded box, a cabinet's top: containers, not seats.  0 (the
-        paper): not checked.
+        paper): not checked; ``faithful`` and ``fast``: 0.12 (deeper than the upholstery under a
+        seat's top panel).
     seat_lid_m : (float, float)
         How thick (m) the top under the thighs must be, at least and at most, to be a lid for
         ``max_seat_hollow_depth_m``: a toilet's lid, a box's or a cabinet's top (1–5 cm), not a
@@ -822,7 +823,8 @@ DEFAULT_PRESET = "fast"
 #: hips (it cannot sit down on a desk, counter or trolley top higher than that without climbing),
 #: a back held by something at least 15 cm wide (a backrest, not a post), no hips over a hole in the
 #: object 10 cm or more across (a toilet's bowl, a basin, an open box: the hulls close it, the mesh
-#: does not), and the MuJoCo engine.
+#: does not), no hips on a lid over a closed hollow 12 cm or more deep (a closed toilet, a lidded box,
+#: a cabinet: the hulls make them solid blocks, the mesh shows the hollow), and the MuJoCo engine.
 #: They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
@@ -833,7 +835,7 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     # H_max_m: the fixed-size body's standing hip height (AgentModel.standing_hip_height_m at
     # scale 0.27); the paper's 1.3 m is about that of its largest body (scale 0.36).
     "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
-                   "max_seat_hole_radius_m": 0.05},
+                   "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 

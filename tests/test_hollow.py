@@ -1,0 +1,79 @@
+"""A lid over a closed hollow (hollow.py), on boxes built by hand: the depths are read off the
+boxes' own heights."""
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from chair_imagination.hollow import PoseMesh, horizontal_reach_m, seat_hollow_depth_m, vertical_crossings_m
+
+LID = (0.01, 0.05)
+
+
+def _box(lo, hi) -> np.ndarray:
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2)).triangles
+
+
+def _container(lid_thickness_m=0.02, open_front=False, floor_top_m=0.05) -> list:
+    """A 0.40 m square container 0.40 m high with 2 cm walls and a floor slab, and a lid on top
+    (a closed toilet's bowl or a lidded box, reduced to boxes)."""
+    parts = [_box((-0.2, -0.2, 0.0), (0.2, 0.2, floor_top_m)),  # floor slab
+             _box((-0.2, -0.2, 0.0), (-0.18, 0.2, 0.40)),  # back wall
+             _box((-0.2, -0.2, 0.0), (0.2, -0.18, 0.40)), _box((-0.2, 0.18, 0.0), (0.2, 0.2, 0.40))]
+    if not open_front:
+        parts.append(_box((0.18, -0.2, 0.0), (0.2, 0.2, 0.40)))
+    parts.append(_box((-0.2, -0.2, 0.40), (0.2, 0.2, 0.40 + lid_thickness_m)))
+    return parts
+
+
+def _mesh(parts) -> PoseMesh:
+    return PoseMesh.from_triangles(np.concatenate(parts))
+
+
+def test_a_closed_lid_over_a_closed_hollow_measures_the_gap_under_it():
+    box = _mesh(_container())
+    # Down the middle: the lid's top and underside, the floor slab's top and bottom.
+    assert vertical_crossings_m(box, 0.01, 0.02) == pytest.approx([0.42, 0.40, 0.05, 0.0])
+    # From the hollow's middle every ray meets a wall's inner face, 0.18 m away along the axes.
+    reach = horizontal_reach_m(box, (0.0, 0.0, 0.225), 0.5)
+    assert np.isfinite(reach).all() and reach[0] == pytest.approx(0.18) and reach[4] == pytest.approx(0.18)
+    assert seat_hollow_depth_m(box, (0.01, 0.02, 0.43), LID, 0.5) == pytest.approx(0.35)  # 0.40 - 0.05
+    # Walls farther than the reach do not close it.
+    assert seat_hollow_depth_m(box, (0.01, 0.02, 0.43), LID, 0.1) == 0.0
+
+
+@pytest.mark.parametrize("case", ["open front", "cushion", "face drawn twice", "no floor", "off the top"])
+def test_what_is_not_a_lid_over_a_closed_hollow(case):
+    if case == "open front":  # the space under a seat opens to the outside
+        parts, point = _container(open_front=True), (0.0, 0.0, 0.42)
+    elif case == "cushion":  # 8 cm from the top to the next face: thicker than a lid
+        parts, point = _container(lid_thickness_m=0.08), (0.0, 0.0, 0.48)
+    elif case == "face drawn twice":  # a one-sided top and its copy 2 mm lower
+        top = _box((-0.2, -0.2, 0.40), (0.2, 0.2, 0.42))
+        parts = _container()[:-1] + [top[top[:, :, 2].min(axis=1) > 0.419],
+                                      top[top[:, :, 2].min(axis=1) > 0.419] - [0.0, 0.0, 0.002]]
+        point = (0.0, 0.0, 0.42)
+    elif case == "no floor":  # a chair's seat board on legs: nothing under it
+        parts = [_box((-0.2, -0.2, 0.42), (0.2, 0.2, 0.45))] + [
+            _box((sx * 0.2 - 0.02, sy * 0.2 - 0.02, 0.0), (sx * 0.2 + 0.02, sy * 0.2 + 0.02, 0.42))
+            for sx in (-1, 1) for sy in (-1, 1)]
+        point = (0.0, 0.0, 0.45)
+    else:  # the thighs 10 cm above the lid: not sitting on it
+        parts, point = _container(), (0.0, 0.0, 0.52)
+    assert seat_hollow_depth_m(_mesh(parts), point, LID, 0.5) == 0.0
+
+
+def test_an_unknown_seat_point_is_unknown():
+    assert math.isnan(seat_hollow_depth_m(_mesh(_container()), (np.nan,) * 3, LID, 0.5))
+
+
+def test_the_lid_thickness_must_be_an_ordered_pair():
+    from chair_imagination.settings import AffordanceSettings
+
+    with pytest.raises(ValueError, match="seat_lid_m"):
+        AffordanceSettings(seat_lid_m=(0.05, 0.01))
+    with pytest.raises(ValueError, match="seat_hollow_reach_m"):
+        AffordanceSettings(seat_hollow_reach_m=0.0)
