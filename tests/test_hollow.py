@@ -12,9 +12,13 @@ from chair_imagination.hollow import PoseMesh, horizontal_reach_m, seat_hollow_d
 LID = (0.01, 0.05)
 
 
-def _box(lo, hi) -> np.ndarray:
+def _box_mesh(lo, hi) -> trimesh.Trimesh:
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    return trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2)).triangles
+    return trimesh.creation.box(extents=hi - lo, transform=trimesh.transformations.translation_matrix((lo + hi) / 2))
+
+
+def _box(lo, hi) -> np.ndarray:
+    return _box_mesh(lo, hi).triangles
 
 
 def _container(lid_thickness_m=0.02, open_front=False, floor_top_m=0.05) -> list:
@@ -45,7 +49,7 @@ def test_a_closed_lid_over_a_closed_hollow_measures_the_gap_under_it():
     assert seat_hollow_depth_m(box, (0.01, 0.02, 0.43), LID, 0.1) == 0.0
 
 
-@pytest.mark.parametrize("case", ["open front", "cushion", "face drawn twice", "no floor", "off the top"])
+@pytest.mark.parametrize("case", ["open front", "cushion", "face drawn twice", "no floor", "a post", "off the top"])
 def test_what_is_not_a_lid_over_a_closed_hollow(case):
     if case == "open front":  # the space under a seat opens to the outside
         parts, point = _container(open_front=True), (0.0, 0.0, 0.42)
@@ -60,6 +64,9 @@ def test_what_is_not_a_lid_over_a_closed_hollow(case):
         parts = [_box((-0.2, -0.2, 0.42), (0.2, 0.2, 0.45))] + [
             _box((sx * 0.2 - 0.02, sy * 0.2 - 0.02, 0.0), (sx * 0.2 + 0.02, sy * 0.2 + 0.02, 0.42))
             for sx in (-1, 1) for sy in (-1, 1)]
+        point = (0.0, 0.0, 0.45)
+    elif case == "a post":  # a stool's top on a closed 6 cm post: its inside is closed but not a hollow
+        parts = [_box((-0.2, -0.2, 0.42), (0.2, 0.2, 0.45)), _box((-0.03, -0.03, 0.0), (0.03, 0.03, 0.42))]
         point = (0.0, 0.0, 0.45)
     else:  # the thighs 10 cm above the lid: not sitting on it
         parts, point = _container(), (0.0, 0.0, 0.52)
@@ -77,3 +84,26 @@ def test_the_lid_thickness_must_be_an_ordered_pair():
         AffordanceSettings(seat_lid_m=(0.05, 0.01))
     with pytest.raises(ValueError, match="seat_hollow_reach_m"):
         AffordanceSettings(seat_hollow_reach_m=0.0)
+
+
+def test_a_lidded_box_with_a_back_is_sat_on_but_not_a_chair():
+    """End to end (the ``ci`` preset): a lidded box 0.44 m high with a block behind it, a closed
+    toilet reduced to boxes.  The body sits on its lid, and each trial records the hollow under
+    it: the lid's underside at 0.42 m over the floor slab's top at 0.05 m, 0.37 m.  With the
+    rule it is not a chair; without it, it is."""
+    from chair_imagination import Settings, imagine
+
+    boxes = [((-0.22, -0.22, 0.0), (0.22, 0.22, 0.05)),  # floor slab
+             ((-0.22, -0.22, 0.0), (-0.20, 0.22, 0.42)), ((0.20, -0.22, 0.0), (0.22, 0.22, 0.42)),  # walls
+             ((-0.22, -0.22, 0.0), (0.22, -0.20, 0.42)), ((-0.22, 0.20, 0.0), (0.22, 0.22, 0.42)),
+             ((-0.22, -0.22, 0.42), (0.22, 0.22, 0.44)),  # the lid
+             ((-0.28, -0.22, 0.0), (-0.22, 0.22, 0.85))]  # the tank behind it
+    mesh = trimesh.util.concatenate([_box_mesh(lo, hi) for lo, hi in boxes])
+    ci = Settings.preset("ci").replace(workers=1)
+    assert ci.affordance.max_seat_hollow_depth_m == 0.12
+    on = imagine(mesh, ci, name="lidded box", keep=True)
+    off = imagine(mesh, ci.replace(affordance={"max_seat_hollow_depth_m": 0.0}), name="lidded box", keep=True)
+    upright = [o for o in on.outcomes if abs(o.top_height_m - 0.85) < 0.03]  # the tank's top highest
+    on_lid = [t.seat_hollow_depth_m for o in upright for t in o.trials if abs(t.seat_point_m[2] - 0.44) < 0.03]
+    assert on_lid and np.median(on_lid) == pytest.approx(0.37, abs=0.005)
+    assert off.verdict.is_chair and not on.verdict.is_chair

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stability import R_from_euler
+from .support import pose_mesh_triangles
 
 __all__ = ["PoseMesh", "pose_mesh", "vertical_crossings_m", "horizontal_reach_m", "seat_hollow_depth_m"]
 
@@ -31,6 +31,10 @@ _TOP_WITHIN_M = 0.05
 
 #: Horizontal directions that must all meet the mesh from inside a hollow for it to be closed.
 _DIRECTIONS = 16
+
+#: How wide (m) a hollow must be across, in every direction, to be one: the space inside a leg
+#: or a post under the seat is closed too, but it is the inside of a solid part.
+_MIN_ACROSS_M = 0.10
 
 
 @dataclass(frozen=True)
@@ -57,11 +61,7 @@ class PoseMesh:
 
 def pose_mesh(obj, pose) -> PoseMesh:
     """``obj``'s own mesh (not its hulls) in a stable pose, in the pose frame."""
-    from .support import _obb_to_pose_frame
-
-    roll, pitch = pose.roll_pitch
-    v = _obb_to_pose_frame(obj.vertices_obb_m, obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m)
-    return PoseMesh.from_triangles(v[np.asarray(obj.faces)])
+    return PoseMesh.from_triangles(pose_mesh_triangles(obj, pose))
 
 
 def vertical_crossings_m(mesh: PoseMesh, x_m: float, y_m: float) -> np.ndarray:
@@ -123,11 +123,12 @@ def seat_hollow_depth_m(mesh: PoseMesh, point_m, lid_m: tuple[float, float], rea
     point), the lowest face within ``lid_m[1]`` below it (the lid's underside, at least
     ``lid_m[0]`` below the top: duplicated faces are not a lid), and the next face below that
     (the hollow's floor).  The hollow is closed when every one of 16 horizontal rays from the
-    middle of the gap meets the mesh within ``reach_m``.
+    middle of the gap meets the mesh within ``reach_m``, and it is a hollow, not the inside of a
+    leg or a post, when it is at least 10 cm across in each of their 8 directions.
 
     Returns the gap's height (m) for a closed hollow under a lid; 0 when the point is not on the
-    mesh's top, the top is not a lid, nothing lies under it or the space under it opens to the
-    outside; NaN when the point is unknown.
+    mesh's top, the top is not a lid, nothing lies under it, the space under it opens to the
+    outside or is narrower than that; NaN when the point is unknown.
     """
     p = np.asarray(point_m, float).reshape(-1)
     if not np.isfinite(p[:3]).all():
@@ -144,7 +145,8 @@ def seat_hollow_depth_m(mesh: PoseMesh, point_m, lid_m: tuple[float, float], rea
     if not len(below):
         return 0.0
     floor = float(below[0])
-    middle = (p[0], p[1], 0.5 * (underside + floor))
-    if not np.isfinite(horizontal_reach_m(mesh, middle, reach_m)).all():
+    reach = horizontal_reach_m(mesh, (p[0], p[1], 0.5 * (underside + floor)), reach_m)
+    half = _DIRECTIONS // 2
+    if not np.isfinite(reach).all() or np.min(reach[:half] + reach[half:]) < _MIN_ACROSS_M:
         return 0.0
     return underside - floor

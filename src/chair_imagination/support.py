@@ -21,8 +21,8 @@ import numpy as np
 from .stability import R_from_euler
 
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
-           "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask", "run_extent", "seat_width_m",
-           "seat_hole_radius_m", "lookup"]
+           "pose_mesh_triangles", "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask",
+           "run_extent", "seat_width_m", "seat_hole_radius_m", "lookup"]
 
 
 @dataclass(frozen=True)
@@ -290,15 +290,20 @@ def pose_surface(obj, pose, cell_m: float = 0.02) -> TopSurface:
     return top_surface(pose_triangles(obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m), cell_m)
 
 
+def pose_mesh_triangles(obj, pose) -> np.ndarray:
+    """Every face (t, 3, 3) of ``obj``'s own mesh (not its hulls) in a stable pose, pose frame."""
+    roll, pitch = pose.roll_pitch
+    return _obb_to_pose_frame(obj.vertices_obb_m, obj, R_from_euler(roll, pitch, 0.0),
+                              pose.com_height_m)[np.asarray(obj.faces)]
+
+
 def pose_mesh_surface(obj, pose, cell_m: float = 0.01) -> TopSurface:
     """Top surface of ``obj``'s own mesh (not its hulls) in a stable pose, in the pose frame.
 
     Every face counts whichever way it is wound: exported meshes are often one-sided soup whose
     seat faces may point down, and a hole the hulls close (a toilet's bowl, a basin) must show.
     """
-    roll, pitch = pose.roll_pitch
-    tri = _obb_to_pose_frame(obj.vertices_obb_m, obj, R_from_euler(roll, pitch, 0.0),
-                             pose.com_height_m)[np.asarray(obj.faces)]
+    tri = pose_mesh_triangles(obj, pose)
     n_z = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])[:, 2]
     tri[n_z < 0] = tri[n_z < 0][:, ::-1]
     return top_surface(tri, cell_m)
