@@ -26,7 +26,8 @@ from .support import pose_mesh_triangles
 __all__ = ["PoseMesh", "pose_mesh", "vertical_crossings_m", "horizontal_reach_m", "seat_hollow_depth_m"]
 
 #: How far (m) above or below the seat point (the thighs' mean contact point, on the hulls) the
-#: mesh's top must lie for the point to be on it: the refined hulls stay within 2 cm of the mesh.
+#: mesh's top must lie for the point to be on it: where a body can reach, the refined hulls stand
+#: at most ``preprocess.refine_tol_m`` (2 cm) above the mesh.
 _TOP_WITHIN_M = 0.05
 
 #: Horizontal directions that must all meet the mesh from inside a hollow for it to be closed.
@@ -89,7 +90,7 @@ def horizontal_reach_m(mesh: PoseMesh, origin_m, max_m: float, directions: int =
     spaced horizontal rays (d,), the first at +x; inf where none lies within ``max_m``.
 
     (Möller–Trumbore over the faces that could be met: one query per trial does not pay for
-    building a spatial tree of a mesh of up to a million faces.)"""
+    building a spatial tree of a large mesh.)"""
     o = np.asarray(origin_m, float).reshape(3)
     lo, hi = mesh.lo_m, mesh.hi_m
     near = np.flatnonzero((lo[:, 2] <= o[2]) & (hi[:, 2] >= o[2])
