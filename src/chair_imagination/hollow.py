@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .support import pose_mesh_triangles
+from .support import plan_barycentric, plan_det, pose_mesh_triangles
 
 __all__ = ["PoseMesh", "pose_mesh", "vertical_crossings_m", "horizontal_reach_m", "seat_hollow_depth_m"]
 
@@ -74,12 +74,9 @@ def vertical_crossings_m(mesh: PoseMesh, x_m: float, y_m: float) -> np.ndarray:
     near = np.flatnonzero((lo[:, 0] <= x_m) & (hi[:, 0] >= x_m) & (lo[:, 1] <= y_m) & (hi[:, 1] >= y_m))
     t = mesh.triangles_m[near]
     (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (t[:, k].T for k in range(3))
-    det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+    det = plan_det(ax, ay, bx, by, cx, cy)
     flat = np.abs(det) > 1e-14
-    det = np.where(flat, det, 1.0)
-    l1 = ((by - cy) * (x_m - cx) + (cx - bx) * (y_m - cy)) / det
-    l2 = ((cy - ay) * (x_m - cx) + (ax - cx) * (y_m - cy)) / det
-    l3 = 1.0 - l1 - l2
+    l1, l2, l3 = plan_barycentric(ax, ay, bx, by, cx, cy, np.where(flat, det, 1.0), x_m, y_m)
     inside = flat & (l1 >= 0) & (l2 >= 0) & (l3 >= 0)
     z = (l1 * az + l2 * bz + l3 * cz)[inside]
     return np.sort(z)[::-1]

@@ -22,7 +22,7 @@ from .stability import R_from_euler
 
 __all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
            "pose_mesh_triangles", "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask",
-           "run_extent", "seat_width_m", "seat_hole_radius_m", "lookup"]
+           "run_extent", "seat_width_m", "seat_hole_radius_m", "lookup", "plan_det", "plan_barycentric"]
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
     j0 = np.maximum(np.floor((y.min(axis=1) - lo[1]) / cell_m).astype(np.int64), 0)
     j1 = np.minimum(np.ceil((y.max(axis=1) - lo[1]) / cell_m).astype(np.int64), ny - 1)
     (ax, ay, az), (bx, by, bz), (cx, cy, cz) = (tri[:, k].T for k in range(3))
-    det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+    det = plan_det(ax, ay, bx, by, cx, cy)
     ni, nj = i1 - i0 + 1, j1 - j0 + 1
     cells = np.where((ni > 0) & (nj > 0) & (np.abs(det) >= 1e-18), ni * nj, 0)
     won = []
@@ -99,9 +99,7 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
         jj = j0[t] + r % nj[t]
         px = lo[0] + cell_m * ii
         py = lo[1] + cell_m * jj
-        l1 = ((by[t] - cy[t]) * (px - cx[t]) + (cx[t] - bx[t]) * (py - cy[t])) / det[t]
-        l2 = ((cy[t] - ay[t]) * (px - cx[t]) + (ax[t] - cx[t]) * (py - cy[t])) / det[t]
-        l3 = 1.0 - l1 - l2
+        l1, l2, l3 = plan_barycentric(ax[t], ay[t], bx[t], by[t], cx[t], cy[t], det[t], px, py)
         z = l1 * az[t] + l2 * bz[t] + l3 * cz[t]
         keep = (l1 >= -1e-9) & (l2 >= -1e-9) & (l3 >= -1e-9) & (z > -np.inf)
         won.append((ii[keep] * ny + jj[keep], z[keep], t[keep]))
@@ -115,6 +113,20 @@ def top_surface(triangles_world: np.ndarray, cell_m: float = 0.02) -> TopSurface
         normal.reshape(-1)[c[first]] = nz[t[first]]
     height[~np.isfinite(height)] = np.nan
     return TopSurface(float(lo[0]), float(lo[1]), cell_m, height, normal)
+
+
+def plan_det(ax, ay, bx, by, cx, cy):
+    """Twice the signed floor-plan (x-y) area of triangles with corners a, b, c (arrays (n,))."""
+    return (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+
+
+def plan_barycentric(ax, ay, bx, by, cx, cy, det, px, py) -> tuple:
+    """Barycentric weights (l1, l2, l3) of floor-plan points (px, py) in triangles with corners
+    a, b, c, given their :func:`plan_det` (nonzero); all arrays (n,) or broadcastable.  A point
+    lies over a triangle where all three are >= 0, at height l1·az + l2·bz + l3·cz."""
+    l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
+    l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
+    return l1, l2, 1.0 - l1 - l2
 
 
 #: Cells rasterised per chunk in :func:`top_surface` (bounds its memory to a few tens of MB).
