@@ -676,14 +676,11 @@ class AffordanceSettings:
 
     def __post_init__(self) -> None:
         _check_ranges("affordance", self)
-        lo_hi = tuple(self.arm_back_height_m)
-        if len(lo_hi) != 2 or not 0.0 <= lo_hi[0] < lo_hi[1]:
-            raise ValueError(f"affordance.arm_back_height_m must be two heights 0 <= low < high (m), "
-                             f"got {self.arm_back_height_m!r}")
-        lid = tuple(self.seat_lid_m)
-        if len(lid) != 2 or not 0.0 <= lid[0] < lid[1]:
-            raise ValueError(f"affordance.seat_lid_m must be two thicknesses 0 <= least < most (m), "
-                             f"got {self.seat_lid_m!r}")
+        for name, what in (("arm_back_height_m", "heights"), ("seat_lid_m", "thicknesses")):
+            lo_hi = tuple(getattr(self, name))
+            if len(lo_hi) != 2 or not 0.0 <= lo_hi[0] < lo_hi[1]:
+                raise ValueError(f"affordance.{name} must be two {what} 0 <= low < high (m), "
+                                 f"got {getattr(self, name)!r}")
 
     joint_weights: tuple[float, ...] = (
         0.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,

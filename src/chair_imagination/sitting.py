@@ -336,12 +336,11 @@ def _record(world, body: int, who: int, obj, pose: StablePose, spec: TrialSpec, 
     seat_point = (tuple(float(v) for v in np.concatenate(on_seat).mean(axis=0)) if on_seat
                   else (float("nan"),) * 3)
     facing = _facing(pos, R_end, pose)
-    tolerance_m = settings.affordance.seat_height_tolerance_m
-    seat_width = support.seat_width_m(surface, seat_point, facing, tolerance_m, s.seat_gap_bridge_m)
-    seat_hole = (support.seat_hole_radius_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
-                                            settings.affordance.seat_hole_depth_m)
-                 if on_seat else float("nan"))  # the mesh is rasterised only for poses where thighs land
     a = settings.affordance
+    seat_width = support.seat_width_m(surface, seat_point, facing, a.seat_height_tolerance_m, s.seat_gap_bridge_m)
+    seat_hole = (support.seat_hole_radius_m(pose_mesh_surface(obj, pose, spec.pose_index, settings), seat_point,
+                                            a.seat_hole_depth_m)
+                 if on_seat else float("nan"))  # the mesh is rasterised only for poses where thighs land
     seat_hollow = (hollow.seat_hollow_depth_m(pose_hollow_mesh(obj, pose, spec.pose_index), seat_point, a.seat_lid_m,
                                               a.seat_hollow_reach_m) if on_seat else float("nan"))
     return SittingTrial(spec=spec, yaw_rad=yaw_of(spec.yaw_index, s), joint_positions=q, scored_axes=axes,
