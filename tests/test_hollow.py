@@ -107,3 +107,26 @@ def test_a_lidded_box_with_a_back_is_sat_on_but_not_a_chair():
     on_lid = [t.seat_hollow_depth_m for o in upright for t in o.trials if abs(t.seat_point_m[2] - 0.44) < 0.03]
     assert on_lid and np.median(on_lid) == pytest.approx(0.37, abs=0.005)
     assert off.verdict.is_chair and not on.verdict.is_chair
+
+
+def test_only_the_latest_poses_mesh_is_kept_for_line_queries():
+    """The per-pose mesh for the line queries (every face with its bounds) is kept for the pose
+    in use only; going back to a pose builds the same mesh again."""
+    from scipy.spatial.transform import Rotation
+
+    from chair_imagination import Settings, sitting
+    from chair_imagination.preprocess import prepare
+    from chair_imagination.stability import StablePose
+
+    tri = np.concatenate(_container())
+    mesh = trimesh.Trimesh(tri.reshape(-1, 3), np.arange(len(tri) * 3).reshape(-1, 3))
+    obj = prepare(mesh, Settings.preset("ci").preprocess, name="container")
+    poses = [StablePose(Rotation.from_euler("x", a, degrees=True).as_matrix(), np.array([0.0, 0.0, 0.3]), (k, 0))
+             for k, a in enumerate((0.0, 90.0))]
+    first = sitting.pose_hollow_mesh(obj, poses[0], 0)
+    sitting.pose_hollow_mesh(obj, poses[1], 1)
+    kept = [k for k in sitting._surface_cache(obj) if k[0] == "lines"]
+    assert len(kept) == 1 and kept[0][1] == 1
+    again = sitting.pose_hollow_mesh(obj, poses[0], 0)
+    assert again is not first
+    assert np.array_equal(again.triangles_m, first.triangles_m)

@@ -415,11 +415,16 @@ def pose_mesh_surface(obj, pose: StablePose, pose_index: int, settings: Settings
 
 
 def pose_hollow_mesh(obj, pose: StablePose, pose_index: int):
-    """The mesh in a pose for line queries (``hollow.pose_mesh``), cached with the surfaces."""
+    """The mesh in a pose for line queries (``hollow.pose_mesh``), cached with the surfaces.
+
+    Only the latest pose's is kept: it holds every face with its bounds (about 120 bytes a
+    face), and a worker runs one pose's trials after another's."""
     cache = _surface_cache(obj)
     key = ("lines", pose_index, pose.grid_index, round(pose.com_height_m, 9))
     got = cache.get(key)
     if got is None:
+        for old in [k for k in cache if k[0] == "lines"]:
+            del cache[old]
         got = cache[key] = hollow.pose_mesh(obj, pose)
     return got
 
