@@ -165,3 +165,19 @@ def test_back_rule_counts_arms_only_at_knee_height():
     assert not aff.correct_sittings(J, L, H, [arm] * n, a).any()
     assert aff.correct_sittings(J, L, H, [chest] * n, back).all()
     assert aff.correct_sittings(J, L, H, [chest] * n, a).all()
+
+
+def test_fast_counts_arms_from_a_low_sofas_seat():
+    """``faithful`` and ``fast`` open the arms' window at 0.32 m (a low sofa's seat), not
+    lower: a body on a low cart or platform (0.18-0.31 m) held at an arm from behind is not
+    sitting on a chair."""
+    from chair_imagination import Settings
+
+    fast = Settings.preset("fast").affordance
+    assert fast.arm_back_height_m == (0.32, 0.65) and Settings.preset("faithful").affordance == fast
+    arm = (0, 0, 2, 2, 1, 0, 1, 0)
+    H = np.array([0.31, 0.33, 0.34])
+    ones = np.ones(len(H))
+    assert aff.correct_sittings(0.5 * ones, 0.1 * ones, H, [arm] * len(H), fast).tolist() == [False, True, True]
+    assert not aff.correct_sittings(0.5 * ones, 0.1 * ones, H, [arm] * len(H),
+                                    AffordanceSettings(contact_rule="back")).any()

@@ -669,9 +669,10 @@ class AffordanceSettings:
         How far (m) from the middle of the gap under a lid the object's walls must close it.
     arm_back_height_m : (float, float)
         The sitting heights (m, exclusive) at which the "back" rule counts arms pushed forward as
-        back support: a seat at knee height, from a short adult's (0.35 m) to the highest seat
-        the backrest drop origins take (0.65 m).  An arm held from behind while the body lies on
-        a low cart or platform, or perches on a counter or a trolley, is not sitting on a chair.
+        back support: a seat at knee height, from a short adult's (0.35 m; ``faithful`` and
+        ``fast`` from a low sofa's, 0.32 m) to the highest seat the backrest drop origins take
+        (0.65 m).  An arm held from behind while the body lies on a low cart or platform, or
+        perches on a counter or a trolley, is not sitting on a chair.
     """
 
     def __post_init__(self) -> None:
@@ -831,8 +832,10 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     "sitting": {"drop_origin": "backrest", "backrest_max_height_m": 0.65, "backrest_front_within_m": 0.7},
     # H_max_m: the fixed-size body's standing hip height (AgentModel.standing_hip_height_m at
     # scale 0.27); the paper's 1.3 m is about that of its largest body (scale 0.36).
+    # arm_back_height_m from 0.32 m: low sofas' seats (0.32-0.35 m), above the low carts and
+    # platforms (0.18-0.31 m) that the window keeps out.
     "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
-                   "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12},
+                   "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12, "arm_back_height_m": (0.32, 0.65)},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 
