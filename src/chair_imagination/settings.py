@@ -997,6 +997,17 @@ class Settings:
         return start.replace(**data)
 
     @classmethod
+    def from_record(cls, data: dict[str, Any]) -> "Settings":
+        """The settings an output recorded (``to_dict`` of a run): every value it holds, and the
+        paper's for a field it lacks.  A field missing from a complete record is a setting added
+        since, and a new setting is off in the paper (not what today's preset of that name does).
+        """
+        data = dict(data)
+        name = data.pop("preset", None)
+        start = cls() if name is None else cls().replace(preset_name=str(name))
+        return start.replace(**data)
+
+    @classmethod
     def from_toml(cls, path: str | Path, base: str | None = None) -> "Settings":
         """Read a (possibly partial) settings file.  Raises ``SettingsError`` naming the file."""
         path = Path(path)

@@ -368,7 +368,7 @@ def _run_settings(rows: list[dict], out_dir: Path):
     c = rows[0].get("settings") if rows else None
     if isinstance(c, dict):
         try:
-            return Settings.from_dict(c)
+            return Settings.from_record(c)
         except Exception:  # noqa: BLE001 - a report of an older version's settings: no rule shown
             pass
     return None

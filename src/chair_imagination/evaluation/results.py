@@ -33,7 +33,7 @@ def read_run_settings(run_dir: Path) -> Settings:
     except (json.JSONDecodeError, KeyError, TypeError) as exc:
         raise InputError(f"{path}: not a run description ({exc})") from None
     try:
-        return Settings.from_dict(data)
+        return Settings.from_record(data)
     except SettingsError as exc:
         raise InputError(f"{path}: {exc}") from None
 
