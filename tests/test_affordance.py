@@ -181,3 +181,32 @@ def test_fast_counts_arms_from_a_low_sofas_seat():
     assert aff.correct_sittings(0.5 * ones, 0.1 * ones, H, [arm] * len(H), fast).tolist() == [False, True, True]
     assert not aff.correct_sittings(0.5 * ones, 0.1 * ones, H, [arm] * len(H),
                                     AffordanceSettings(contact_rule="back")).any()
+
+
+def test_a_high_seat_is_a_stool_for_one():
+    """Above 0.70 m (the body's feet hang clear of the floor) ``faithful`` and ``fast`` take no
+    seat wider than 0.65 m: a bar chair's seat, not a desk's or a counter's top.  At or below that
+    height, or where the width is unknown (NaN), the width does not matter; the paper never
+    checks it."""
+    from chair_imagination import Settings
+
+    fast = Settings.preset("fast").affordance
+    assert (fast.high_seat_height_m, fast.max_high_seat_width_m) == (0.70, 0.65)
+    assert Settings.preset("faithful").affordance == fast and Settings().affordance.max_high_seat_width_m == 0.0
+    H = np.array([0.60, 0.70, 0.75, 0.75, 0.75, 0.75])
+    width = np.array([1.20, 1.20, 0.40, 0.65, 0.66, np.nan])
+    ones = np.ones(len(H))
+    back = [(1, 1, 2, 2, 0, 0, 0, 0)] * len(H)
+    ok = aff.correct_sittings(0.5 * ones, 0.1 * ones, H, back, fast, seat_width_m=width)
+    assert ok.tolist() == [True, True, True, True, False, True]
+    assert aff.correct_sittings(0.5 * ones, 0.1 * ones, H, back, AffordanceSettings(), seat_width_m=width).all()
+    assert aff.correct_sittings(0.5 * ones, 0.1 * ones, H, back, fast).all()  # records without the width
+    axes = link_reference_axes("key_configuration")
+    one = dict(joint_positions=C_KEY, scored_axes=axes, contact_counts=back[0], thigh_z_m=(0.75, 0.75), s=fast,
+               q_key=C_KEY, axes_ref=axes)
+    assert aff.score_trial(**one, seat_width_m=0.45).correct and not aff.score_trial(**one, seat_width_m=1.2).correct
+    assert "above 0.7 m the seat under the thighs is at most 65 cm wide" in aff.explain(fast, DecisionSettings())[0]
+    with pytest.raises(ValueError, match="max_high_seat_width_m"):
+        AffordanceSettings(max_high_seat_width_m=-0.1)
+    with pytest.raises(ValueError, match="high_seat_height_m"):
+        AffordanceSettings(high_seat_height_m=0.0)

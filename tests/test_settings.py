@@ -114,3 +114,15 @@ def test_every_trial_skipping_shortcut_is_a_sitting_shortcut_and_calibrate_turns
     # shorten trials or solver work, and leave every trial's record).
     skips = {k for k in SHORTCUTS["sitting"] if k.startswith(("skip_", "prune_")) or k.endswith("_stop")}
     assert skips - {"early_stop"} == set(TRIAL_SKIPPING_SHORTCUTS)
+
+
+def test_a_recorded_run_reads_back_as_it_ran():
+    """A run's record holds every field it had; a field added since reads as the paper's (off),
+    not as today's preset of the recorded name, so an old run re-scores as it ran."""
+    record = Settings.preset("fast").to_dict()
+    assert Settings.from_record(record) == Settings.preset("fast")
+    del record["affordance"]["max_high_seat_width_m"]
+    old = Settings.from_record(record)
+    assert old.preset_name == "fast" and old.affordance.max_high_seat_width_m == 0.0
+    assert old.affordance.max_seat_hollow_depth_m == Settings.preset("fast").affordance.max_seat_hollow_depth_m
+    assert Settings.from_dict(record).affordance.max_high_seat_width_m == 0.65  # a settings file: the preset's

@@ -168,12 +168,13 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
     (when ``s.min_back_width_m`` > 0) the back held by something at least that wide (``back_width_m``
     (n,); NaN, no back contact, is left to the contact rule), and (when ``s.min_seat_width_m`` > 0)
     a seat at least that wide under the thighs (``seat_width_m`` (n,); NaN, no thigh contact or no
-    facing, is left to the other tests), and (when ``s.max_seat_hole_radius_m`` > 0) no hole at least
-    that big in radius under the hips (``seat_hole_radius_m`` (n,); NaN, no thigh contact, is left to
-    the other tests), and (when ``s.max_seat_hollow_depth_m`` > 0) no closed hollow at least that
-    deep under a lid under the hips (``seat_hollow_depth_m`` (n,), the same way).  The "back" rule's
-    arms count only
-    at sitting heights within ``s.arm_back_height_m``."""
+    facing, is left to the other tests), and (when ``s.max_high_seat_width_m`` > 0) above
+    ``s.high_seat_height_m`` a seat no wider than that (the same ``seat_width_m``), and (when
+    ``s.max_seat_hole_radius_m`` > 0) no hole at least that big in radius under the hips
+    (``seat_hole_radius_m`` (n,); NaN, no thigh contact, is left to the other tests), and (when
+    ``s.max_seat_hollow_depth_m`` > 0) no closed hollow at least that deep under a lid under the
+    hips (``seat_hollow_depth_m`` (n,), the same way).  The "back" rule's arms count only at
+    sitting heights within ``s.arm_back_height_m``."""
     H_m = np.asarray(H_m, float)
     contacts = contacts_ok_all(counts, s.contact_rule, s.P_thr)
     if s.contact_rule == "back":
@@ -186,6 +187,9 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
         ok &= ~(np.asarray(back_width_m, float).reshape(-1) < s.min_back_width_m)
     if s.min_seat_width_m > 0 and seat_width_m is not None:
         ok &= ~(np.asarray(seat_width_m, float).reshape(-1) < s.min_seat_width_m)
+    if s.max_high_seat_width_m > 0 and seat_width_m is not None:
+        wide = np.asarray(seat_width_m, float).reshape(-1) > s.max_high_seat_width_m
+        ok &= ~(wide & (H_m > s.high_seat_height_m))
     if s.max_seat_hole_radius_m > 0 and seat_hole_radius_m is not None:
         ok &= ~(np.asarray(seat_hole_radius_m, float).reshape(-1) >= s.max_seat_hole_radius_m)
     if s.max_seat_hollow_depth_m > 0 and seat_hollow_depth_m is not None:
@@ -277,7 +281,7 @@ def score_trial(joint_positions: ArrayLike, scored_axes: ArrayLike, contact_coun
         ``s.min_back_width_m`` when that is positive.
     seat_width_m : float
         The seat's width under the thighs (m; NaN: unknown); checked against
-        ``s.min_seat_width_m`` when that is positive.
+        ``s.min_seat_width_m`` and ``s.max_high_seat_width_m`` when they are positive.
     seat_hole_radius_m : float
         The radius of the hole under the hips (m; 0: none; NaN: unknown); checked against
         ``s.max_seat_hole_radius_m`` when that is positive.
@@ -383,6 +387,9 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
     if a.min_seat_width_m > 0:
         sitting += (f"; the seat under the thighs is at least {g(a.min_seat_width_m * 100)} cm wide across the body "
                     "(the body's hips, not a post or a rim around a hole)")
+    if a.max_high_seat_width_m > 0:
+        sitting += (f"; above {g(a.high_seat_height_m)} m the seat under the thighs is at most "
+                    f"{g(a.max_high_seat_width_m * 100)} cm wide (a stool for one, not a desk or a counter)")
     if a.max_seat_hole_radius_m > 0:
         sitting += (f"; the hips are not over a hole in the object (a bowl, a basin, an open box) "
                     f"{g(a.max_seat_hole_radius_m * 100)} cm or more in radius and {g(a.seat_hole_depth_m * 100)} cm deep")

@@ -110,8 +110,10 @@ _RANGES: dict[str, dict[str, object]] = {
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
         **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m",
-                         "min_seat_width_m", "max_seat_hole_radius_m", "max_seat_hollow_depth_m"), _non_negative),
-        **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m", "seat_hollow_reach_m"), _positive),
+                         "min_seat_width_m", "max_seat_hole_radius_m", "max_seat_hollow_depth_m",
+                         "max_high_seat_width_m"), _non_negative),
+        **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m", "seat_hollow_reach_m", "high_seat_height_m"),
+                        _positive),
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
@@ -640,7 +642,18 @@ class AffordanceSettings:
         (``AgentModel.hip_breadth_m``): a seat, not the top of a post or the rim around a hole
         under the hips.  0 (the paper): not checked.
     seat_height_tolerance_m : float
-        How far (m) above or below the thighs the surface measured by ``min_seat_width_m`` may lie.
+        How far (m) above or below the thighs the surface measured by ``min_seat_width_m`` and
+        ``max_high_seat_width_m`` may lie.
+    max_high_seat_width_m : float
+        When positive, a sitting higher than ``high_seat_height_m`` is not correct on a seat wider
+        than this (m; the seat under the thighs as ``min_seat_width_m`` measures it).  Up there the
+        body's feet hang clear of the floor (its knees are 0.44 m above its soles), and what is
+        built for sitting at that height is a stool for one: a bar, counter or drafting chair.
+        A top wider than one sitter at that height is a desk, a counter or a table.  0 (the
+        paper): not checked; ``faithful`` and ``fast``: 0.65 (the 1.69 m body's shoulders are
+        0.49 m across).
+    high_seat_height_m : float
+        The sitting height (m, exclusive) above which ``max_high_seat_width_m`` applies (0.70).
     max_seat_hole_radius_m : float
         When positive, a sitting is not correct when its hips hang over a hole in the object at
         least this big in radius (m): at the trial's end, under the thighs' mean contact point,
@@ -712,6 +725,8 @@ class AffordanceSettings:
     min_back_width_m: float = 0.0
     min_seat_width_m: float = 0.0
     seat_height_tolerance_m: float = 0.05
+    max_high_seat_width_m: float = 0.0
+    high_seat_height_m: float = 0.70
     max_seat_hole_radius_m: float = 0.0
     seat_hole_depth_m: float = 0.10
     max_seat_hollow_depth_m: float = 0.0
@@ -822,7 +837,9 @@ DEFAULT_PRESET = "fast"
 #: a back held by something at least 15 cm wide (a backrest, not a post), no hips over a hole in the
 #: object 10 cm or more across (a toilet's bowl, a basin, an open box: the hulls close it, the mesh
 #: does not), no hips on a lid over a closed hollow 12 cm or more deep (a closed toilet, a lidded box,
-#: a cabinet: the hulls make them solid blocks, the mesh shows the hollow), and the MuJoCo engine.
+#: a cabinet: the hulls make them solid blocks, the mesh shows the hollow), no seat above 0.70 m
+#: wider than 0.65 m (a seat built that high is a stool for one; a wider top is a desk or a
+#: counter), and the MuJoCo engine.
 #: They change results, not just speed.
 MODEL_IMPROVEMENTS: dict[str, dict] = {
     "engine": "mujoco",
@@ -833,9 +850,11 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     # H_max_m: the fixed-size body's standing hip height (AgentModel.standing_hip_height_m at
     # scale 0.27); the paper's 1.3 m is about that of its largest body (scale 0.36).
     # arm_back_height_m from 0.32 m: low sofas' seats (0.32-0.35 m), above the low carts and
-    # platforms (0.18-0.31 m) that the window keeps out.
+    # platforms (0.18-0.31 m) that the window keeps out.  max_high_seat_width_m: the widest seat
+    # that chairs were sat on above 0.70 m was 0.60 m (an office chair), the narrowest desk 0.69 m.
     "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
-                   "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12, "arm_back_height_m": (0.32, 0.65)},
+                   "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12, "arm_back_height_m": (0.32, 0.65),
+                   "max_high_seat_width_m": 0.65},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 

@@ -38,6 +38,7 @@ __all__ = ["RESCORABLE", "setting_changes", "simulation_changes", "rescore_run"]
 RESCORABLE: dict[str, frozenset[str]] = {
     "affordance": frozenset({"J_thr", "L_thr", "H_min_m", "H_max_m", "P_thr", "contact_rule", "arm_back_height_m",
                              "min_seat_depth_m", "min_back_width_m", "min_seat_width_m", "max_seat_hole_radius_m",
+                             "max_high_seat_width_m", "high_seat_height_m",
                              "max_seat_hollow_depth_m",
                              "joint_threefold_lo", "joint_threefold_hi"}),
     "decision": frozenset({"candidate_height_mean", "quality", "rule", "S_thr", "N_thr", "s_thr"}),
