@@ -128,3 +128,26 @@ def test_refined_hulls_are_cached_per_seed(tmp_path):
     other = refined_hulls(mesh, hulls, s, seed=1)
     assert not other[2]  # computed with its own samples, not read from seed 0's entry
     assert refined_hulls(mesh, hulls, s, seed=1)[2]
+
+
+def test_a_closed_surface_with_no_physical_inertia_takes_the_hulls_mass():
+    """``mass_source = "mesh_if_watertight"``: a closed surface that crosses itself (here a cube
+    with a turned-inside-out bar above it, a positive volume) integrates to an inertia with
+    negative principal moments, which no engine accepts; the hulls' mass is used instead, as
+    for an open mesh.  A plain cube keeps its own."""
+    from chair_imagination.preprocess import _mass
+
+    cube = trimesh.creation.box((1.0, 1.0, 1.0))
+    bar = trimesh.creation.box((3.0, 0.3, 0.3))
+    bar.apply_translation((0.0, 0.0, 2.0))
+    bar.invert()
+    crossed = trimesh.util.concatenate([cube, bar])
+    assert crossed.is_watertight and crossed.volume == pytest.approx(0.73)
+    assert np.linalg.eigvalsh(crossed.mass_properties.inertia).min() < 0
+    s = PreprocessSettings(mass_source="mesh_if_watertight", density_kg_m3=600.0)
+    hulls = [(cube.vertices, cube.faces)]
+    mass, com, inertia, source = _mass(crossed, True, hulls, s, "crossed")
+    assert source == "hulls" and mass == pytest.approx(600.0) and np.allclose(com, 0.0)
+    assert np.allclose(inertia, np.eye(3) * 600.0 / 6.0)
+    mass, _, _, source = _mass(cube, True, hulls, s, "cube")
+    assert source == "mesh" and mass == pytest.approx(600.0)
