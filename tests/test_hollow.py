@@ -130,3 +130,20 @@ def test_only_the_latest_poses_mesh_is_kept_for_line_queries():
     again = sitting.pose_hollow_mesh(obj, poses[0], 0)
     assert again is not first
     assert np.array_equal(again.triangles_m, first.triangles_m)
+
+
+def test_fast_takes_a_thin_plate_for_a_lid_but_not_a_face_drawn_on_itself():
+    """``faithful`` and ``fast`` take a top 1 mm thick or more for a lid (a toilet's lid modelled
+    as a 2 mm plate); a one-sided top and its copy on the same plane (a face drawn twice) is
+    still no lid."""
+    from chair_imagination import Settings
+
+    lid = Settings.preset("fast").affordance.seat_lid_m
+    assert lid == (0.001, 0.05) and Settings.preset("faithful").affordance.seat_lid_m == lid
+    top = _box((-0.2, -0.2, 0.40), (0.2, 0.2, 0.42))
+    face = top[top[:, :, 2].min(axis=1) > 0.419]
+    plate = _container()[:-1] + [face, face - [0.0, 0.0, 0.002]]
+    assert seat_hollow_depth_m(_mesh(plate), (0.0, 0.0, 0.42), lid, 0.5) == pytest.approx(0.418 - 0.05)
+    assert seat_hollow_depth_m(_mesh(plate), (0.0, 0.0, 0.42), LID, 0.5) == 0.0  # the default, 1 cm
+    twice = _container()[:-1] + [face, face[:, ::-1]]
+    assert seat_hollow_depth_m(_mesh(twice), (0.0, 0.0, 0.42), lid, 0.5) == 0.0

@@ -676,8 +676,9 @@ class AffordanceSettings:
         seat's top panel).
     seat_lid_m : (float, float)
         How thick (m) the top under the thighs must be, at least and at most, to be a lid for
-        ``max_seat_hollow_depth_m``: a toilet's lid, a box's or a cabinet's top (1–5 cm), not a
-        cushion (thicker) nor a face drawn twice (thinner).
+        ``max_seat_hollow_depth_m``: a toilet's lid, a box's or a cabinet's top (1–5 cm; in
+        ``faithful`` and ``fast`` from 1 mm, a lid modelled as a thin plate), not a cushion
+        (thicker) nor a face drawn twice (on itself).
     seat_hollow_reach_m : float
         How far (m) from the middle of the gap under a lid the object's walls must close it.
     arm_back_height_m : (float, float)
@@ -852,9 +853,10 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     # arm_back_height_m from 0.32 m: low sofas' seats (0.32-0.35 m), above the low carts and
     # platforms (0.18-0.31 m) that the window keeps out.  max_high_seat_width_m: the widest seat
     # that chairs were sat on above 0.70 m was 0.60 m (an office chair), the narrowest desk 0.69 m.
+    # seat_lid_m from 1 mm: a toilet's lid modelled 2 mm thick is a lid; no chair's seat changed.
     "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
                    "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12, "arm_back_height_m": (0.32, 0.65),
-                   "max_high_seat_width_m": 0.65},
+                   "max_high_seat_width_m": 0.65, "seat_lid_m": (0.001, 0.05)},
     "decision": {"candidate_height_mean": "correct_trials"},
 }
 
