@@ -205,18 +205,16 @@ def check_size(mesh: trimesh.Trimesh, s: PreprocessSettings, name: str) -> None:
 def _mass(obb_mesh: trimesh.Trimesh, watertight: bool, all_hulls, s: PreprocessSettings, name: str):
     """(mass kg, COM (3,), inertia (3, 3), "mesh" or "hulls") in the OBB frame; InputError when
     they are degenerate."""
-    mass_from = "hulls"
     if s.mass_source == "mesh_if_watertight" and watertight and obb_mesh.volume > 0:
         mass, com, inertia = _mesh_mass_properties(obb_mesh, s.density_kg_m3)
         # A closed surface that crosses itself can integrate to an inertia no body has.
         if _physical(mass, com, inertia):
-            mass_from = "mesh"
-    if mass_from == "hulls":
-        # Before merging: merged hulls fill concavities (a vase's hollow), the mass should not.
-        mass, com, inertia = mass_properties(all_hulls, s.density_kg_m3)
-    if not (mass > 0 and np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
+            return mass, com, inertia, "mesh"
+    # Before merging: merged hulls fill concavities (a vase's hollow), the mass should not.
+    mass, com, inertia = mass_properties(all_hulls, s.density_kg_m3)
+    if not _finite(mass, com, inertia):
         raise InputError(f"{name}: no volume (mass properties are degenerate)")
-    return mass, com, inertia, mass_from
+    return mass, com, inertia, "hulls"
 
 
 def obb_transform(mesh: trimesh.Trimesh, *, canonical: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -825,10 +823,15 @@ def mass_properties(hulls, density_kg_m3: float) -> tuple[float, np.ndarray, np.
     return mass, com, 0.5 * (inertia + inertia.T)
 
 
+def _finite(mass_kg: float, com_m: np.ndarray, inertia_kgm2: np.ndarray) -> bool:
+    """Positive mass, a finite centre and a finite inertia."""
+    return bool(mass_kg > 0 and np.all(np.isfinite(com_m)) and np.all(np.isfinite(inertia_kgm2)))
+
+
 def _physical(mass_kg: float, com_m: np.ndarray, inertia_kgm2: np.ndarray) -> bool:
-    """Whether mass properties belong to a rigid body: positive mass, a finite centre, and a
-    symmetric inertia whose principal moments are positive and obey the triangle inequality."""
-    if not (mass_kg > 0 and np.all(np.isfinite(com_m)) and np.all(np.isfinite(inertia_kgm2))):
+    """Whether mass properties belong to a rigid body: :func:`_finite`, and a symmetric inertia
+    whose principal moments are positive and obey the triangle inequality."""
+    if not _finite(mass_kg, com_m, inertia_kgm2):
         return False
     moments = np.linalg.eigvalsh(0.5 * (inertia_kgm2 + inertia_kgm2.T))
     scale = float(np.abs(moments).max())
