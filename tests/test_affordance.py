@@ -7,7 +7,7 @@ import pytest
 
 from chair_imagination import affordance as aff
 from chair_imagination.agent import C_KEY, link_reference_axes
-from chair_imagination.settings import AffordanceSettings, DecisionSettings
+from chair_imagination.settings import AffordanceSettings, DecisionSettings, Settings, SettingsError
 
 S = AffordanceSettings()
 
@@ -127,6 +127,21 @@ def test_candidate_is_largest_N_times_H_and_ties_keep_first():
     assert aff.select_candidate([none, a, b], "all_trials") == 1
     assert aff.select_candidate([none, b, a], "all_trials") == 2
     assert aff.select_candidate([none, None]) is None
+
+
+def test_the_candidate_weighs_height_by_the_chosen_power():
+    # An armchair on its back: 8 sittings at 0.35 m; upright: 5 at 0.52 m.
+    on_back = aff.pose_score([_trial(1, 0.1, 0.35, True)] * 8)
+    upright = aff.pose_score([_trial(1, 0.1, 0.52, True)] * 5)
+    # N·H̄: 8*0.35 = 2.80 against 5*0.52 = 2.60; N·H̄²: 0.980 against 1.352
+    assert aff.ranking_value(on_back, "correct_trials") == pytest.approx(2.80)
+    assert aff.ranking_value(upright, "correct_trials", 2.0) == pytest.approx(1.352)
+    assert aff.select_candidate([on_back, upright], "correct_trials") == 0
+    assert aff.select_candidate([on_back, upright], "correct_trials", 2.0) == 1
+    assert Settings().decision.candidate_height_power == 1.0
+    assert Settings.preset("fast").decision.candidate_height_power == 2.0
+    with pytest.raises(SettingsError):
+        Settings().replace(decision={"candidate_height_power": 0.0})
 
 
 @pytest.mark.parametrize("S, N, rule, chair", [

@@ -307,16 +307,18 @@ def pose_score(scores: Iterable[TrialScore]) -> PoseScore:
                           np.array([t.H_m for t in scores], float), np.array([t.correct for t in scores], bool))
 
 
-def ranking_value(p: PoseScore, height_mean: str) -> float:
-    """N·H̄ of a pose, with H̄ over all trials or over the correct ones."""
+def ranking_value(p: PoseScore, height_mean: str, height_power: float = 1.0) -> float:
+    """N·H̄^p of a pose (m^p), with H̄ over all trials or over the correct ones."""
     if p.N == 0:
         return 0.0
     h = p.H_mean_all_m if height_mean == "all_trials" else p.H_mean_correct_m
-    return p.N * h
+    return p.N * h ** height_power
 
 
-def select_candidate(pose_scores: Sequence[PoseScore | None], height_mean: str = "all_trials") -> int | None:
-    """Index of the candidate functional pose: the largest N·H̄ among poses with N ≥ 1.
+def select_candidate(pose_scores: Sequence[PoseScore | None], height_mean: str = "all_trials",
+                     height_power: float = 1.0) -> int | None:
+    """Index of the candidate functional pose: the largest N·H̄^p among poses with N ≥ 1 (the
+    paper: p = 1).
 
     Ties keep the earlier pose (discovery order).  ``None`` when no pose has a correct sitting.
     ``pose_scores`` may contain ``None`` for poses that were not evaluated.
@@ -325,7 +327,7 @@ def select_candidate(pose_scores: Sequence[PoseScore | None], height_mean: str =
     for k, p in enumerate(pose_scores):
         if p is None or p.N == 0:
             continue
-        val = ranking_value(p, height_mean)
+        val = ranking_value(p, height_mean, height_power)
         if val > best_val:
             best, best_val = k, val
     return best
@@ -400,8 +402,9 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
     if a.contact_margin_m > 0:
         sitting += f" (contact points counted within {g(a.contact_margin_m * 1000)} mm)"
     height = "correct sittings" if d.candidate_height_mean == "correct_trials" else "trials"
+    power = {1.0: "", 2.0: "²"}.get(float(d.candidate_height_power), f"^{g(d.candidate_height_power)}")
     candidate = (f"N counts a stable pose's correct sittings; the candidate functional pose is the one with "
-                 f"the largest N·H̄ (H̄ the mean sitting height of its {height}).")
+                 f"the largest N·H̄{power} (H̄ the mean sitting height of its {height}).")
     quality = {"paper": "S = N·H̄²/(J̄·L̄) over the candidate's correct sittings (m²/rad)",
                "reference": "S = Σ 1/(J·L) over the candidate's correct sittings"}.get(d.quality, d.quality)
     rule = {"paper": f"It is a chair when N ≥ 1 and (S > {g(d.S_thr)} or N ≥ {d.N_thr}) and S > {g(d.s_thr)}·N.",

@@ -210,7 +210,7 @@ class _Decision:
 def _decision(outcomes, s: Settings) -> _Decision:
     """The candidate pose, S_cand, N_cand and the decision (paper §III-C)."""
     scores = [o.score for o in outcomes]
-    cand = affordance.select_candidate(scores, s.decision.candidate_height_mean)
+    cand = affordance.select_candidate(scores, s.decision.candidate_height_mean, s.decision.candidate_height_power)
     cand_score = scores[cand] if cand is not None else None
     S = affordance.sitting_quality(cand_score, s.decision.quality)
     N = cand_score.N if cand_score is not None else 0

@@ -115,7 +115,8 @@ _RANGES: dict[str, dict[str, object]] = {
         **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m", "seat_hollow_reach_m", "high_seat_height_m"),
                         _positive),
     },
-    "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative},
+    "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative,
+                 "candidate_height_power": _positive},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
               **dict.fromkeys(("probe_spacing", "seat_spacing", "height_tolerance_m", "perch_max_tilt_rad"), _positive),
               "perch_min": _at_least_one, "perch_overhang": _unit_interval},
@@ -519,7 +520,7 @@ class SittingSettings:
         Skip stable poses whose top is below ``AffordanceSettings.H_min``: no thigh contact can
         then lie inside the sitting-height window, so N = 0 there by construction.
     prune_poses : bool
-        Skip stable poses that cannot beat the candidate's N·H̄ even if every remaining trial
+        Skip stable poses that cannot beat the candidate's N·H̄^p even if every remaining trial
         were a correct sitting at the pose's top height (exact: the verdict cannot change).
     skip_unsupported_poses : bool
         Skip stable poses whose top surface (what a body dropped from above lands on) has no part
@@ -745,6 +746,12 @@ class DecisionSettings:
         H̄ used to rank stable poses by N·H̄: over the 54 trials (paper; a trial without thigh
         contacts counts 0) or over the correct sittings (reference; ``faithful`` and ``fast``:
         a failed trial's contact height says where it ended, not how well one sits there).
+    candidate_height_power : float
+        p in the ranking N·H̄^p: 1 (the paper), or 2 (``faithful`` and ``fast``), the weight that
+        the sitting quality S = N·H̄²/(J̄·L̄) gives the height, without its posture term (on one
+        or two sittings J̄·L̄ is as much luck as posture).  An armchair on its back, or a corner
+        sofa on the end of one wing, is sat on about as often as upright, on a seat 8-17 cm
+        lower; a linear H̄ can rank it first.
     quality : {"paper", "reference"}
         S_cand = N·H̄²/(J̄·L̄) over the correct sittings (paper), or Σ 1/(J·L) (reference).
     rule : {"paper", "reference"}
@@ -762,6 +769,7 @@ class DecisionSettings:
         _check_ranges("decision", self)
 
     candidate_height_mean: Literal["all_trials", "correct_trials"] = "all_trials"
+    candidate_height_power: float = 1.0
     quality: Literal["paper", "reference"] = "paper"
     rule: Literal["paper", "reference"] = "paper"
     S_thr: float = 5.0
@@ -857,7 +865,9 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
                    "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12, "arm_back_height_m": (0.32, 0.65),
                    "max_high_seat_width_m": 0.65, "seat_lid_m": (0.001, 0.05)},
-    "decision": {"candidate_height_mean": "correct_trials"},
+    # candidate_height_power 2: the height weighted as S weighs it; an armchair on its back and a
+    # corner sofa on its end, sat on as often as upright on seats 8-17 cm lower, no longer rank first.
+    "decision": {"candidate_height_mean": "correct_trials", "candidate_height_power": 2.0},
 }
 
 #: Shortcuts that leave the protocol's answer unchanged (exactly, or in measured agreement).

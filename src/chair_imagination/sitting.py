@@ -571,9 +571,9 @@ def _near_sitting(sc: affordance.TrialScore, a) -> bool:
             and a.H_min_m < sc.H_m < a.H_max_m and sc.L < 2 * a.L_thr and sc.J < 2 * a.J_thr)
 
 
-def _bound(top_m: float, n_trials: int) -> float:
-    """Upper bound of N·H̄ for a pose whose top is at ``top_m``: H ≤ top (+ slack), N ≤ n_trials."""
-    return n_trials * (top_m + _TOP_SLACK_M)
+def _bound(top_m: float, n_trials: int, height_power: float = 1.0) -> float:
+    """Upper bound of N·H̄^p for a pose whose top is at ``top_m``: H ≤ top (+ slack), N ≤ n_trials."""
+    return n_trials * (top_m + _TOP_SLACK_M) ** height_power
 
 
 def score_trials(trials, settings: Settings) -> list[affordance.TrialScore]:
@@ -590,27 +590,27 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
     """Run and score the sitting trials of every stable pose (with the configured shortcuts).
 
     Poses are visited in discovery order, or, when ``prune_poses`` is on, by decreasing upper
-    bound of N·H̄; a pose is skipped only when that bound is strictly below the best N·H̄ found,
+    bound of N·H̄^p; a pose is skipped only when that bound is strictly below the best one found,
     so the candidate, N_cand and S_cand are exactly those of the full protocol.  Decisions are
     taken between whole poses, so results do not depend on the number of workers.
     """
     s = settings.sitting
     a = settings.affordance
     n_trials = s.yaw_count * s.position_count
+    height_mean, power = settings.decision.candidate_height_mean, settings.decision.candidate_height_power
     tops = [top_height_m(obj, p.R_world_obb, p.com_height_m) for p in poses]
     order = list(range(len(poses)))
     if s.prune_poses:
-        order.sort(key=lambda k: -_bound(tops[k], n_trials))
+        order.sort(key=lambda k: -_bound(tops[k], n_trials, power))
     outcomes: list[PoseOutcome | None] = [None] * len(poses)
     best_val = 0.0
-    height_mean = settings.decision.candidate_height_mean
     for done, k in enumerate(order):
         if progress:
             progress("sitting trials (stable poses)", done, len(order))
         if s.skip_low_poses and too_low(tops[k], a):
             outcomes[k] = PoseOutcome(k, "skipped_low", tops[k])
             continue
-        if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials) < best_val:
+        if s.prune_poses and best_val > 0 and _bound(tops[k], n_trials, power) < best_val:
             outcomes[k] = PoseOutcome(k, "pruned", tops[k])
             continue
         # The support test and the drop origin read the same raster: build it once per pose.
@@ -661,7 +661,7 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             if sc.correct and (best is None or sc.J * sc.L < scores[best].J * scores[best].L):
                 best = i
         outcomes[k] = PoseOutcome(k, status, tops[k], ps, tuple(trials), tuple(scores), best)
-        best_val = max(best_val, affordance.ranking_value(ps, height_mean))
+        best_val = max(best_val, affordance.ranking_value(ps, height_mean, power))
     if progress:
         progress("sitting trials (stable poses)", len(order), len(order))
     return outcomes  # type: ignore[return-value]

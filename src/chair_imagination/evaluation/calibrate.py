@@ -113,7 +113,7 @@ def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
 
 
 def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
-              axes_ref=None, arrays=None) -> tuple[int | None, int, float]:
+              axes_ref=None, arrays=None, height_power: float = 1.0) -> tuple[int | None, int, float]:
     """(candidate pose index or None, N_cand, S_cand) of an object under affordance settings ``a``
     (the pipeline's rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
@@ -124,7 +124,7 @@ def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tr
     for k in range(o.n_poses):
         m = o.pose_index == k
         scores.append(affordance.summarise_pose(J[m], L[m], H[m], correct[m]) if m.any() else None)
-    cand = affordance.select_candidate(scores, height_mean)
+    cand = affordance.select_candidate(scores, height_mean, height_power)
     if cand is None:
         return None, 0, 0.0
     p = scores[cand]
@@ -132,9 +132,9 @@ def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tr
 
 
 def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
-            axes_ref=None, arrays=None):
+            axes_ref=None, arrays=None, height_power: float = 1.0):
     """(N_cand, S_cand, pose_ok) of an object under affordance settings ``a`` (see :func:`candidate`)."""
-    cand, N, S = candidate(o, a, height_mean, quality, axes_ref, arrays)
+    cand, N, S = candidate(o, a, height_mean, quality, axes_ref, arrays, height_power)
     if cand is None:
         return 0, 0.0, False
     ok = o.up_true is None or pose_correct(o.pose_up[cand], o.up_true)
@@ -158,7 +158,7 @@ def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
     best = None
     for values in itertools.product(*ag.values()):
         a = AffordanceSettings(**{**_fields(a0), **dict(zip(ag, values))})
-        per = [rescore(o, a, d0.candidate_height_mean, d0.quality, axes_ref, arr)
+        per = [rescore(o, a, d0.candidate_height_mean, d0.quality, axes_ref, arr, d0.candidate_height_power)
                for o, arr in zip(objects, base_arrays)]
         N = np.array([p[0] for p in per])
         S = np.array([p[1] for p in per])
@@ -199,7 +199,8 @@ def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
 def _score(objects, s: Settings, labels, axes_ref, arrays) -> int:
     right = 0
     for o, lab, arr in zip(objects, labels, arrays):
-        N, S, ok = rescore(o, s.affordance, s.decision.candidate_height_mean, s.decision.quality, axes_ref, arr)
+        N, S, ok = rescore(o, s.affordance, s.decision.candidate_height_mean, s.decision.quality, axes_ref, arr,
+                           s.decision.candidate_height_power)
         chair = affordance.decide(S, N, s.decision)
         right += int((chair and ok) if lab else not chair)
     return right

@@ -41,7 +41,8 @@ RESCORABLE: dict[str, frozenset[str]] = {
                              "max_high_seat_width_m", "high_seat_height_m",
                              "max_seat_hollow_depth_m",
                              "joint_threefold_lo", "joint_threefold_hi"}),
-    "decision": frozenset({"candidate_height_mean", "quality", "rule", "S_thr", "N_thr", "s_thr"}),
+    "decision": frozenset({"candidate_height_mean", "candidate_height_power", "quality", "rule", "S_thr", "N_thr",
+                           "s_thr"}),
 }
 #: Top-level fields that change neither the simulation nor the decision.
 _IGNORED = frozenset({"preset", "workers"})
@@ -74,7 +75,7 @@ def simulation_changes(base: Settings, variant: Settings, changed: dict | None =
 
 def _decide(o, s: Settings) -> dict[str, Any]:
     d = s.decision
-    cand, N, S = candidate(o, s.affordance, d.candidate_height_mean, d.quality)
+    cand, N, S = candidate(o, s.affordance, d.candidate_height_mean, d.quality, height_power=d.candidate_height_power)
     is_chair = affordance.decide(S, N, d)
     return {"is_chair": bool(is_chair), "correct_sittings": int(N), "sitting_quality": float(S),
             "candidate_pose_index": cand,
