@@ -348,6 +348,21 @@ def test_evaluate_renders_the_misclassified_objects_by_default_mode(tmp_path):
         raise AssertionError("a bad render mode was accepted")
 
 
+def test_a_crash_while_rendering_costs_the_pictures_not_the_verdict(tmp_path, monkeypatch):
+    import chair_imagination.render as render_mod
+
+    def crash(im, folder):
+        faulthandler.disable()  # no traceback dump on the test's stderr
+        os.abort()
+
+    monkeypatch.setattr(render_mod, "render_imagination", crash)  # the forked workers inherit it
+    write_dataset(tmp_path / "data", [OBJECTS[1]])
+    evaluate_mod.evaluate(tmp_path / "data", tmp_path / "out", CI, render="failures")
+    (row,) = result_lines(tmp_path / "out")
+    assert row["is_chair"] is False and not row.get("error")
+    assert _died(row["renders"]["error"], signal.SIGABRT) and row["renders"]["error"].startswith("render: ")
+
+
 def test_evaluate_exports_every_chair_upright(tmp_path):
     import shutil
 
