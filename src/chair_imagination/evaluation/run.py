@@ -32,11 +32,11 @@ import traceback
 from pathlib import Path
 from typing import Any, Callable
 
-from .._proc import atomic_write_text, die_with_parent, mp_context, safe_id
+from .._proc import atomic_write_text, mp_context, safe_id
 from ..io import InputError
 from ..settings import DEFAULT_PRESET, Settings
 from .dataset import DatasetRow, read_labels
-from .executors import LocalExecutor, _death
+from .executors import LocalExecutor
 from .metrics import compute_metrics
 from .results import ResultStore, save_trials
 
@@ -108,32 +108,14 @@ def _upright(im, path: Path) -> str | dict | None:
 
 
 def _render(im, folder: Path) -> list[str] | dict:
-    """The renders of one object, made in a forked child where the platform forks: a crash in
-    the renderer's C code (seen once, an abort in a worker that was rendering) then costs the
-    pictures, not the verdict."""
-    ctx = mp_context()
-    if ctx.get_start_method() != "fork":
+    """The renders of one object, made in a forked process of their own where the platform
+    forks: a crash in the renderer's C code (seen once, an abort in a worker that was rendering)
+    then costs the pictures, not the verdict."""
+    if mp_context().get_start_method() != "fork":  # spawn would have to pickle the imagination
         return _render_here(im, folder)
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_render_child, args=(im, folder, send), daemon=False)
-    proc.start()
-    send.close()
-    try:
-        result = recv.recv()
-    except (EOFError, OSError):
-        result = None
-    finally:
-        recv.close()
-        proc.join()
-    return result if result is not None else {"error": f"render: {_death(proc.exitcode)}"}
-
-
-def _render_child(im, folder: Path, send) -> None:
-    die_with_parent()
-    try:
-        send.send(_render_here(im, folder))
-    finally:
-        send.close()
+    ((_, result),) = LocalExecutor(workers=1).map(lambda f: _render_here(im, f), [folder],
+                                                   on_error=lambda _, why: {"error": f"render: {why}"})
+    return result
 
 
 def _render_here(im, folder: Path) -> list[str] | dict:
