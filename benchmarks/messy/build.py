@@ -297,7 +297,26 @@ class GitResolver:
 
 # --------------------------------------------------------------------------- loading
 def up_matrix(up_axis: str) -> np.ndarray:
-    """Rotation taking the named source axis to +Z."""
+    """Rotation taking the named source axis, or a direction given as three numbers ("-0.43 -0.01
+    0.90": for a model built leaning, the up of the pose it rests in), to +Z (for a direction,
+    the smallest such rotation)."""
+    parts = up_axis.split()
+    if len(parts) == 3:
+        try:
+            u = np.array([float(v) for v in parts])
+        except ValueError:
+            raise ManifestError(f"up_axis direction must be three numbers, got {up_axis!r}") from None
+        n = float(np.linalg.norm(u))
+        if not (np.isfinite(n) and n > 0):
+            raise ManifestError(f"up_axis direction must be non-zero and finite, got {up_axis!r}")
+        u = u / n
+        axis = np.cross(u, [0.0, 0.0, 1.0])
+        s, c = float(np.linalg.norm(axis)), float(u[2])
+        if s < 1e-12:
+            return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+        k = axis / s
+        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        return np.eye(3) + s * K + (1.0 - c) * (K @ K)
     table = {
         "+z": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
         "-z": [[1, 0, 0], [0, -1, 0], [0, 0, -1]],
@@ -310,7 +329,7 @@ def up_matrix(up_axis: str) -> np.ndarray:
     if key in ("x", "y", "z"):
         key = "+" + key
     if key not in table:
-        raise ManifestError(f"up_axis must be one of {sorted(table)}, got {up_axis!r}")
+        raise ManifestError(f"up_axis must be one of {sorted(table)} or a direction (three numbers), got {up_axis!r}")
     return np.array(table[key], dtype=float)
 
 
@@ -428,7 +447,7 @@ def canonicalize(V: np.ndarray, row: dict) -> tuple[np.ndarray, str]:
     up = row["up_axis"] or "+z"
     M = up_matrix(up)
     if up.lower().lstrip("+") != "z":
-        done.append(f"{up} up -> +Z")
+        done.append(f"({up}) up -> +Z" if len(up.split()) == 3 else f"{up} up -> +Z")
     deg = float(row["rotate_deg"] or 0.0)
     if deg:
         a = math.radians(deg)
