@@ -44,8 +44,7 @@ def _run(tmp_path, settings: Settings):
     for name, label, n_good in (("a.obj", "chair", 3), ("b.obj", "non_chair", 1)):
         np.savez(tmp_path / "trials" / f"{safe_id(name)}.npz", **_trials(n_good))
         row = {"file": name, "label": label, "category": "x", "up_true": UP, "stable_poses": pose}
-        cand, N, S = candidate(object_trials(tmp_path, row), settings.affordance,
-                               settings.decision.candidate_height_mean, settings.decision.quality)
+        cand, N, S = candidate(object_trials(tmp_path, row), settings.affordance, settings.decision)
         rows.append({**row, "is_chair": False, "correct_sittings": N, "sitting_quality": S,
                      "candidate_pose_index": cand, "functional_pose": None})
     rows.append({"file": "c.obj", "label": "chair", "error": "c.obj: not a mesh"})

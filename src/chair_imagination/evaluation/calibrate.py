@@ -27,7 +27,7 @@ import numpy as np
 from .. import affordance
 from .._proc import safe_id
 from ..agent import C_KEY, link_reference_axes
-from ..settings import DEFAULT_PRESET, TRIAL_SKIPPING_SHORTCUTS, AffordanceSettings, Settings
+from ..settings import DEFAULT_PRESET, TRIAL_SKIPPING_SHORTCUTS, AffordanceSettings, DecisionSettings, Settings
 from .metrics import pose_correct
 from .results import read_results
 from .run import evaluate
@@ -112,10 +112,12 @@ def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
     return J, L, H, o.contact_counts
 
 
-def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
-              axes_ref=None, arrays=None, height_power: float = 1.0) -> tuple[int | None, int, float]:
+def candidate(o: ObjectTrials, a: AffordanceSettings, d: DecisionSettings | None = None,
+              axes_ref=None, arrays=None) -> tuple[int | None, int, float]:
     """(candidate pose index or None, N_cand, S_cand) of an object under affordance settings ``a``
-    (the pipeline's rules, :mod:`chair_imagination.affordance`, over the stored trials)."""
+    and the candidate ranking and sitting quality of ``d`` (default: the paper's), by the
+    pipeline's rules (:mod:`chair_imagination.affordance`) over the stored trials."""
+    d = DecisionSettings() if d is None else d
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
     J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
     correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
@@ -124,17 +126,16 @@ def candidate(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_tr
     for k in range(o.n_poses):
         m = o.pose_index == k
         scores.append(affordance.summarise_pose(J[m], L[m], H[m], correct[m]) if m.any() else None)
-    cand = affordance.select_candidate(scores, height_mean, height_power)
+    cand = affordance.select_candidate(scores, d.candidate_height_mean, d.candidate_height_power)
     if cand is None:
         return None, 0, 0.0
     p = scores[cand]
-    return cand, p.N, affordance.sitting_quality(p, quality)
+    return cand, p.N, affordance.sitting_quality(p, d.quality)
 
 
-def rescore(o: ObjectTrials, a: AffordanceSettings, height_mean: str = "all_trials", quality: str = "paper",
-            axes_ref=None, arrays=None, height_power: float = 1.0):
-    """(N_cand, S_cand, pose_ok) of an object under affordance settings ``a`` (see :func:`candidate`)."""
-    cand, N, S = candidate(o, a, height_mean, quality, axes_ref, arrays, height_power)
+def rescore(o: ObjectTrials, a: AffordanceSettings, d: DecisionSettings | None = None, axes_ref=None, arrays=None):
+    """(N_cand, S_cand, pose_ok) of an object under ``a`` and ``d`` (see :func:`candidate`)."""
+    cand, N, S = candidate(o, a, d, axes_ref, arrays)
     if cand is None:
         return 0, 0.0, False
     ok = o.up_true is None or pose_correct(o.pose_up[cand], o.up_true)
@@ -158,8 +159,7 @@ def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
     best = None
     for values in itertools.product(*ag.values()):
         a = AffordanceSettings(**{**_fields(a0), **dict(zip(ag, values))})
-        per = [rescore(o, a, d0.candidate_height_mean, d0.quality, axes_ref, arr, d0.candidate_height_power)
-               for o, arr in zip(objects, base_arrays)]
+        per = [rescore(o, a, d0, axes_ref, arr) for o, arr in zip(objects, base_arrays)]
         N = np.array([p[0] for p in per])
         S = np.array([p[1] for p in per])
         pose_ok = np.array([p[2] for p in per])
@@ -199,8 +199,7 @@ def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
 def _score(objects, s: Settings, labels, axes_ref, arrays) -> int:
     right = 0
     for o, lab, arr in zip(objects, labels, arrays):
-        N, S, ok = rescore(o, s.affordance, s.decision.candidate_height_mean, s.decision.quality, axes_ref, arr,
-                           s.decision.candidate_height_power)
+        N, S, ok = rescore(o, s.affordance, s.decision, axes_ref, arr)
         chair = affordance.decide(S, N, s.decision)
         right += int((chair and ok) if lab else not chair)
     return right

@@ -75,7 +75,7 @@ def simulation_changes(base: Settings, variant: Settings, changed: dict | None =
 
 def _decide(o, s: Settings) -> dict[str, Any]:
     d = s.decision
-    cand, N, S = candidate(o, s.affordance, d.candidate_height_mean, d.quality, height_power=d.candidate_height_power)
+    cand, N, S = candidate(o, s.affordance, d)
     is_chair = affordance.decide(S, N, d)
     return {"is_chair": bool(is_chair), "correct_sittings": int(N), "sitting_quality": float(S),
             "candidate_pose_index": cand,
