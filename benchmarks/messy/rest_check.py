@@ -10,8 +10,9 @@ body on a flat floor touches it only with its convex hull, so this is statics, n
 the object.  It prints the objects that turn by more than ``--min-deg`` and by how much.
 
 The centre of mass is the solid's where the mesh encloses a volume (and it lies inside the
-bounding box), and otherwise the centroid of its surface: on an open mesh whose thin parts carry much of the area (a spindle back) that
-can sit centimetres away from the real one and flag an object that does stand.  A flagged object
+bounding box), and otherwise the centroid of its surface: on an open mesh whose thin parts carry
+much of the area (a spindle back) that can sit centimetres away from the real one and flag an
+object that does stand.  A flagged object
 is a question for its renders, not an answer.  The default threshold is the functional-pose
 tolerance (1 − cos 8.1° = 0.01): a chair that tips further rests in a pose the metric would not
 accept as its labelled one.
