@@ -157,6 +157,26 @@ def test_decision(S, N, rule, chair):
     assert aff.decide(S, N, DecisionSettings(rule=rule)) is chair
 
 
+def test_one_sitting_is_no_chair_on_quality_alone_with_min_N_for_S():
+    # One near-perfect sitting: H 0.45 m, J 0.4, L 0.1 -> S = 0.45² / 0.04 = 5.06 > S_thr = 5.
+    S = 0.45 ** 2 / (0.4 * 0.1)
+    paper, two = DecisionSettings(), DecisionSettings(min_N_for_S=2)
+    assert aff.decide(S, 1, paper) is True
+    assert aff.decide(S, 1, two) is False
+    assert aff.decide(S, 2, two) is True        # two such sittings: S alone still decides
+    assert aff.decide(0.5, 4, two) is True      # N >= N_thr does not need S > S_thr
+    assert aff.decide(4.9, 3, two) is False     # neither path
+    assert Settings().decision.min_N_for_S == 1
+    assert Settings.preset("fast").decision.min_N_for_S == 2
+    assert Settings.preset("faithful").decision.min_N_for_S == 2
+    with pytest.raises(SettingsError):
+        DecisionSettings(min_N_for_S=0)
+    # the threshold search decides with it too
+    chair = aff.decide_all(np.array([S, S]), np.array([1, 2]), "paper", 5.0, 4, 0.1, 2)
+    assert chair.tolist() == [False, True]
+    assert "S > 5 with N ≥ 2" in " ".join(aff.explain(Settings.preset("fast").affordance, two))
+
+
 def test_score_trial_correct_sitting():
     ref = link_reference_axes("key_configuration")
     q = C_KEY.copy()

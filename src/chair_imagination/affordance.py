@@ -345,15 +345,17 @@ def sitting_quality(p: PoseScore | None, kind: str = "paper") -> float:
 
 
 def decide_all(S: ArrayLike, N: ArrayLike, rule: str, S_thr: ArrayLike, N_thr: ArrayLike,
-               s_thr: ArrayLike) -> np.ndarray:
+               s_thr: ArrayLike, min_N_for_S: ArrayLike = 1) -> np.ndarray:
     """Chair or not for arrays of S and N under arrays of thresholds (numpy broadcasting; the
     threshold search of ``calibrate`` decides every object under every grid point at once).
 
-    "paper": N ≥ 1 and ((S > S_thr) or (N ≥ N_thr)) and (S > s_thr·N).  "reference": N ≥ 1.
+    "paper": N ≥ 1 and ((S > S_thr and N ≥ min_N_for_S) or (N ≥ N_thr)) and (S > s_thr·N)
+    (the paper's min_N_for_S is 1).  "reference": N ≥ 1.
     """
     S, N = np.asarray(S, float), np.asarray(N)
     if rule == "paper":
-        return (N > 0) & ((S > np.asarray(S_thr)) | (N >= np.asarray(N_thr))) & (S > np.asarray(s_thr) * N)
+        by_quality = (S > np.asarray(S_thr)) & (N >= np.asarray(min_N_for_S))
+        return (N > 0) & (by_quality | (N >= np.asarray(N_thr))) & (S > np.asarray(s_thr) * N)
     if rule == "reference":
         return np.broadcast_to(N > 0, np.broadcast_shapes(S.shape, N.shape, np.shape(S_thr), np.shape(N_thr),
                                                           np.shape(s_thr))).copy()
@@ -363,7 +365,7 @@ def decide_all(S: ArrayLike, N: ArrayLike, rule: str, S_thr: ArrayLike, N_thr: A
 def decide(S: float, N: int, d: DecisionSettings) -> bool:
     """Chair or not, from the candidate's sitting quality S and correct sittings N (see
     :func:`decide_all`)."""
-    return bool(decide_all(S, N, d.rule, d.S_thr, d.N_thr, d.s_thr))
+    return bool(decide_all(S, N, d.rule, d.S_thr, d.N_thr, d.s_thr, d.min_N_for_S))
 
 
 def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
@@ -407,6 +409,7 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
                  f"the largest N·H̄{power} (H̄ the mean sitting height of its {height}).")
     quality = {"paper": "S = N·H̄²/(J̄·L̄) over the candidate's correct sittings (m²/rad)",
                "reference": "S = Σ 1/(J·L) over the candidate's correct sittings"}.get(d.quality, d.quality)
-    rule = {"paper": f"It is a chair when N ≥ 1 and (S > {g(d.S_thr)} or N ≥ {d.N_thr}) and S > {g(d.s_thr)}·N.",
+    by_s = f"S > {g(d.S_thr)}" + (f" with N ≥ {d.min_N_for_S}" if d.min_N_for_S > 1 else "")
+    rule = {"paper": f"It is a chair when N ≥ 1 and ({by_s} or N ≥ {d.N_thr}) and S > {g(d.s_thr)}·N.",
             "reference": "It is a chair when N ≥ 1."}.get(d.rule, d.rule)
     return [sitting + ".", candidate, f"Sitting quality {quality}.", rule]

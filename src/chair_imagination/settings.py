@@ -116,7 +116,7 @@ _RANGES: dict[str, dict[str, object]] = {
                         _positive),
     },
     "decision": {"S_thr": _non_negative, "N_thr": _at_least_one, "s_thr": _non_negative,
-                 "candidate_height_power": _positive},
+                 "candidate_height_power": _positive, "min_N_for_S": _at_least_one},
     "seats": {**dict.fromkeys(("probes_per_side", "perch_yaws", "perch_poses"), _non_negative),
               **dict.fromkeys(("probe_spacing", "seat_spacing", "height_tolerance_m", "perch_max_tilt_rad"), _positive),
               "perch_min": _at_least_one, "perch_overhang": _unit_interval},
@@ -755,7 +755,7 @@ class DecisionSettings:
     quality : {"paper", "reference"}
         S_cand = N·H̄²/(J̄·L̄) over the correct sittings (paper), or Σ 1/(J·L) (reference).
     rule : {"paper", "reference"}
-        "paper": chair iff ((S > S_thr) or (N ≥ N_thr)) and (S > s_thr·N).
+        "paper": chair iff ((S > S_thr and N ≥ min_N_for_S) or (N ≥ N_thr)) and (S > s_thr·N).
         "reference": chair iff N ≥ 1.
     S_thr : float
         m²/rad (5).
@@ -763,6 +763,11 @@ class DecisionSettings:
         (4).
     s_thr : float
         m²/rad per correct sitting (0.1).
+    min_N_for_S : int
+        The fewest correct sittings with which S > S_thr alone, below N_thr, makes a chair: 1 (the
+        paper: any), or 2 (``faithful`` and ``fast``).  With one sitting S is H²/(J·L) of a
+        single trial: one near-perfect landing in 54, which says as much about luck as about the
+        object.
     """
 
     def __post_init__(self) -> None:
@@ -775,6 +780,7 @@ class DecisionSettings:
     S_thr: float = 5.0
     N_thr: int = 4
     s_thr: float = 0.1
+    min_N_for_S: int = 1
 
 
 @dataclass(frozen=True)
@@ -867,7 +873,9 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
                    "max_high_seat_width_m": 0.65, "seat_lid_m": (0.001, 0.05)},
     # candidate_height_power 2: the height weighted as S weighs it; an armchair on its back and a
     # corner sofa on its end, sat on as often as upright on seats 8-17 cm lower, no longer rank first.
-    "decision": {"candidate_height_mean": "correct_trials", "candidate_height_power": 2.0},
+    # min_N_for_S 2: a toilet and a bed were chairs on S alone with one correct sitting; no chair of
+    # any run was ever called one with one.
+    "decision": {"candidate_height_mean": "correct_trials", "candidate_height_power": 2.0, "min_N_for_S": 2},
 }
 
 #: Shortcuts that leave the protocol's answer unchanged (exactly, or in measured agreement).

@@ -169,7 +169,7 @@ def calibrate_thresholds(objects: list[ObjectTrials], base: Settings,
         # All decision thresholds at once: axes (S_thr, N_thr, s_thr, object).
         chair = affordance.decide_all(S[None, None, None, :], N[None, None, None, :], d0.rule,
                                       s_values[:, None, None, None], n_values[None, :, None, None],
-                                      r_values[None, None, :, None])
+                                      r_values[None, None, :, None], d0.min_N_for_S)
         right = np.where(labels, chair & pose_ok, ~chair)
         n_right = right.sum(axis=-1)
         # Among the best, the closest to the base values (relative distance, summed).

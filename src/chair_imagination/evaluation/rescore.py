@@ -42,7 +42,7 @@ RESCORABLE: dict[str, frozenset[str]] = {
                              "max_seat_hollow_depth_m",
                              "joint_threefold_lo", "joint_threefold_hi"}),
     "decision": frozenset({"candidate_height_mean", "candidate_height_power", "quality", "rule", "S_thr", "N_thr",
-                           "s_thr"}),
+                           "s_thr", "min_N_for_S"}),
 }
 #: Top-level fields that change neither the simulation nor the decision.
 _IGNORED = frozenset({"preset", "workers"})
