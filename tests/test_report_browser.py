@@ -156,7 +156,7 @@ def test_report_opens_from_the_file_system(report, tmp_path):
     # 3 thumbnails + PR curve + S-N plot + per-category plot, every one decoded (naturalWidth > 0).
     assert body["data-images-total"] == "6" and body["data-images-loaded"] == "6", body
     # The rule with the run's thresholds, and the pose error of the one object with a truth.
-    assert "How an object is called chair" in dom and "(S &gt; 5 or N ≥ 4) and S &gt; 0.1·N" in dom
+    assert "How an object is called chair" in dom and "(S &gt; 5 with N ≥ 2 or N ≥ 4) and S &gt; 0.1·N" in dom
     assert re.search(r'<td data-v="[0-9.e+-]+">10\.0</td>', dom)
     assert body["data-rows"] == str(len(rows))
     tbody = re.search(r'<table id="objects">.*?<tbody>(.*?)</tbody>', dom, re.S).group(1)
