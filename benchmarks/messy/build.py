@@ -310,13 +310,11 @@ def up_matrix(up_axis: str) -> np.ndarray:
         if not (np.isfinite(n) and n > 0):
             raise ManifestError(f"up_axis direction must be non-zero and finite, got {up_axis!r}")
         u = u / n
-        axis = np.cross(u, [0.0, 0.0, 1.0])
-        s, c = float(np.linalg.norm(axis)), float(u[2])
-        if s < 1e-12:
-            return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-        k = axis / s
-        K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+        if np.allclose(u, [0.0, 0.0, -1.0]):
+            return up_matrix("-z")  # antiparallel: no smallest rotation; the half turn about x, as named
+        from scipy.spatial.transform import Rotation
+
+        return Rotation.align_vectors([[0.0, 0.0, 1.0]], [u])[0].as_matrix()
     table = {
         "+z": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
         "-z": [[1, 0, 0], [0, -1, 0], [0, 0, -1]],
