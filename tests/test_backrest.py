@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from chair_imagination import affordance, backrest
-from chair_imagination.settings import AffordanceSettings
+from chair_imagination.settings import AffordanceSettings, Settings
 from shapes import box_object
 
 AT = np.array([0.0, 0.0, 0.8])  # a chest contact 0.8 m up
@@ -85,6 +85,28 @@ def test_the_back_width_condition_of_a_correct_sitting():
     assert affordance.correct_sittings(J, L, H, counts, wide).all()  # records without widths
     with pytest.raises(ValueError, match="min_back_width_m"):
         AffordanceSettings(min_back_width_m=-0.1)
+
+
+def test_a_back_held_by_a_wide_piece_needs_no_contact_count():
+    # Head 1 and one point per thigh: P = 3 < 5, as a body on a sofa shows in MuJoCo.
+    n = 6
+    J, L, H = np.full(n, 0.5), np.full(n, 0.1), np.full(n, 0.45)
+    counts = [(1, 0, 1, 1, 0, 0, 0, 0)] * 3 + [(0, 0, 1, 1, 1, 1, 1, 1), (1, 0, 1, 0, 0, 0, 0, 0),
+                                               (0, 2, 3, 3, 0, 0, 0, 0)]
+    width = [0.61, 0.59, np.nan, 0.61, 0.61, 0.30]
+    paper = AffordanceSettings()
+    assert affordance.correct_sittings(J, L, H, counts, paper, None, width).tolist() == [False] * 5 + [True]
+    wide = AffordanceSettings(wide_back_m=0.6)
+    # a 0.61 m backrest: sits; 0.59 m or no back contact (NaN): counted as before; only the arms
+    # against the back, or one thigh on the seat: not a sitting; P = 8 passes by the count
+    assert affordance.correct_sittings(J, L, H, counts, wide, None, width).tolist() == [
+        True, False, False, False, False, True]
+    assert affordance.correct_sittings(J, L, H, counts, wide).tolist() == [False] * 5 + [True]  # no widths
+    assert Settings().affordance.wide_back_m == 0.0
+    assert Settings.preset("fast").affordance.wide_back_m == 0.6
+    assert "at least 60 cm wide" in " ".join(affordance.explain(wide, Settings().decision))
+    with pytest.raises(ValueError, match="wide_back_m"):
+        AffordanceSettings(wide_back_m=-0.1)
 
 
 def test_a_trial_on_a_block_chair_records_its_backrests_width():

@@ -174,12 +174,18 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
     (``seat_hole_radius_m`` (n,); NaN, no thigh contact, is left to the other tests), and (when
     ``s.max_seat_hollow_depth_m`` > 0) no closed hollow at least that deep under a lid under the
     hips (``seat_hollow_depth_m`` (n,), the same way).  The "back" rule's arms count only at
-    sitting heights within ``s.arm_back_height_m``."""
+    sitting heights within ``s.arm_back_height_m``.  When ``s.wide_back_m`` > 0, a head or chest
+    contact on a piece at least that wide (``back_width_m``) and both thighs touching pass the
+    contact test whatever the count."""
     H_m = np.asarray(H_m, float)
     contacts = contacts_ok_all(counts, s.contact_rule, s.P_thr)
     if s.contact_rule == "back":
         lo, hi = s.arm_back_height_m
         contacts = contacts_ok_all(counts, "paper", s.P_thr) | (contacts & (H_m > lo) & (H_m < hi))
+    if s.wide_back_m > 0 and back_width_m is not None:
+        head, chest, rt, lt = _count_columns(counts)[:4]
+        wide = np.asarray(back_width_m, float).reshape(-1) >= s.wide_back_m  # NaN (no back contact): False
+        contacts = contacts | (((head + chest) * lt * rt > 0) & wide)
     ok = (J < s.J_thr) & (L < s.L_thr) & (H_m > s.H_min_m) & (H_m < s.H_max_m) & contacts
     if s.min_seat_depth_m > 0 and thigh_seat_depth_m is not None:
         ok &= seat_depths(thigh_seat_depth_m) >= s.min_seat_depth_m
@@ -384,6 +390,9 @@ def explain(a: AffordanceSettings, d: DecisionSettings) -> list[str]:
     }.get(a.contact_rule, a.contact_rule)
     sitting = (f"A trial is a correct sitting when the joint score J < {g(a.J_thr)} rad, the link score "
                f"L < {g(a.L_thr)}, the sitting height {g(a.H_min_m)} m < H < {g(a.H_max_m)} m, and {contacts}")
+    if a.wide_back_m > 0:
+        sitting += (f" (with the head or chest against something at least {g(a.wide_back_m * 100)} cm wide, any "
+                    "number of points)")
     if a.min_seat_depth_m > 0:
         sitting += f"; both thighs rest at least {g(a.min_seat_depth_m * 100)} cm inside the object's seat surface"
     if a.min_back_width_m > 0:

@@ -110,6 +110,7 @@ _RANGES: dict[str, dict[str, object]] = {
     "affordance": {
         **dict.fromkeys(("J_thr", "L_thr"), _positive),
         **dict.fromkeys(("link_threefold", "H_min_m", "P_thr", "contact_margin_m", "min_seat_depth_m", "min_back_width_m",
+                         "wide_back_m",
                          "min_seat_width_m", "max_seat_hole_radius_m", "max_seat_hollow_depth_m",
                          "max_high_seat_width_m"), _non_negative),
         **dict.fromkeys(("seat_height_tolerance_m", "seat_hole_depth_m", "seat_hollow_reach_m", "high_seat_height_m"),
@@ -634,6 +635,15 @@ class AffordanceSettings:
         (m): the width of the piece of the object at the head, chest or upper-arm contacts, at
         their height (``backrest``), the widest of them.  A backrest, not a cart's corner pole
         that the body happens to balance against.  0 (the paper): not checked.
+    wide_back_m : float
+        When positive, a sitting whose head or chest rests on a piece of the object at least this
+        wide (m; measured as for ``min_back_width_m``) passes the contact test with both thighs
+        touching, whatever the number of contact points.  The count P ≥ P_thr keeps out a body
+        balanced on a few points, and its 5 was set with pybullet's contact manifolds (up to four
+        points per touching pair); MuJoCo gives a thigh on a cushion one point, so a body on a
+        sofa, held by a backrest wider than its shoulders, can show three or four.  The width says what
+        the count stands for.  0 (the paper): not used; ``faithful`` and ``fast``: 0.6, the
+        widest the measurement reads (a piece spanning its whole ±0.3 m window).
     min_seat_width_m : float
         When positive, a correct sitting also needs a seat at least this wide (m) under it: at the
         trial's end, the run of the object's top surface at the thighs' contact height (within
@@ -725,6 +735,7 @@ class AffordanceSettings:
     contact_margin_m: float = 0.0
     min_seat_depth_m: float = 0.0
     min_back_width_m: float = 0.0
+    wide_back_m: float = 0.0
     min_seat_width_m: float = 0.0
     seat_height_tolerance_m: float = 0.05
     max_high_seat_width_m: float = 0.0
@@ -868,9 +879,12 @@ MODEL_IMPROVEMENTS: dict[str, dict] = {
     # platforms (0.18-0.31 m) that the window keeps out.  max_high_seat_width_m: the widest seat
     # that chairs were sat on above 0.70 m was 0.60 m (an office chair), the narrowest desk 0.69 m.
     # seat_lid_m from 1 mm: a toilet's lid modelled 2 mm thick is a lid; no chair's seat changed.
+    # wide_back_m 0.6: sofas held by a full-width backrest with one MuJoCo point per thigh (P = 3-4)
+    # sit; 6 more chairs on each seed of the tuning sets, against a sofa or armchair on its back
+    # (both seeds) and a desk and a table on their sides (seed 1).
     "affordance": {"min_seat_depth_m": 0.01, "contact_rule": "back", "H_max_m": 0.89, "min_back_width_m": 0.15,
                    "max_seat_hole_radius_m": 0.05, "max_seat_hollow_depth_m": 0.12, "arm_back_height_m": (0.32, 0.65),
-                   "max_high_seat_width_m": 0.65, "seat_lid_m": (0.001, 0.05)},
+                   "max_high_seat_width_m": 0.65, "seat_lid_m": (0.001, 0.05), "wide_back_m": 0.6},
     # candidate_height_power 2: the height weighted as S weighs it; an armchair on its back and a
     # corner sofa on its end, sat on as often as upright on seats 8-17 cm lower, no longer rank first.
     # min_N_for_S 2: a toilet and a bed were chairs on S alone with one correct sitting; no chair of

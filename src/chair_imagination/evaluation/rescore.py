@@ -37,8 +37,8 @@ __all__ = ["RESCORABLE", "setting_changes", "simulation_changes", "rescore_run"]
 #: contact margin acts in the engine).
 RESCORABLE: dict[str, frozenset[str]] = {
     "affordance": frozenset({"J_thr", "L_thr", "H_min_m", "H_max_m", "P_thr", "contact_rule", "arm_back_height_m",
-                             "min_seat_depth_m", "min_back_width_m", "min_seat_width_m", "max_seat_hole_radius_m",
-                             "max_high_seat_width_m", "high_seat_height_m",
+                             "min_seat_depth_m", "min_back_width_m", "wide_back_m", "min_seat_width_m",
+                             "max_seat_hole_radius_m", "max_high_seat_width_m", "high_seat_height_m",
                              "max_seat_hollow_depth_m",
                              "joint_threefold_lo", "joint_threefold_hi"}),
     "decision": frozenset({"candidate_height_mean", "candidate_height_power", "quality", "rule", "S_thr", "N_thr",
