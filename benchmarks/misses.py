@@ -27,10 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from chair_imagination import affordance
 from chair_imagination.agent import link_reference_axes
-from chair_imagination.evaluation.calibrate import _trial_arrays, object_trials
-from chair_imagination.evaluation.metrics import pose_correct
+from chair_imagination.evaluation.calibrate import _trial_arrays, correct_trials, object_trials
+from chair_imagination.evaluation.metrics import pose_correct, pose_error_deg
 from chair_imagination.evaluation.results import read_results, read_run_settings
 from chair_imagination.settings import AffordanceSettings
 
@@ -48,12 +47,6 @@ RELAXED: dict[str, dict] = {
 }
 
 
-def _correct(o, arrays, a: AffordanceSettings) -> np.ndarray:
-    J, L, H, c = arrays
-    return affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
-                                       o.seat_hole_radius, o.seat_hollow_depth)
-
-
 def single_test_gains(o, a: AffordanceSettings, pose: int) -> tuple[int, int, dict[str, int]]:
     """(trials, correct sittings, gains) of stable pose ``pose`` of object ``o``
     (:class:`~chair_imagination.evaluation.calibrate.ObjectTrials`) under ``a``; ``gains[test]``
@@ -61,17 +54,15 @@ def single_test_gains(o, a: AffordanceSettings, pose: int) -> tuple[int, int, di
     (``RELAXED``)."""
     arrays = _trial_arrays(o, a, link_reference_axes(a.link_reference))
     in_pose = np.asarray(o.pose_index) == pose
-    base = _correct(o, arrays, a)
-    gains = {name: int((_correct(o, arrays, dataclasses.replace(a, **kw)) & ~base & in_pose).sum())
+    base = correct_trials(o, a, arrays)
+    gains = {name: int((correct_trials(o, dataclasses.replace(a, **kw), arrays) & ~base & in_pose).sum())
              for name, kw in RELAXED.items()}
     return int(in_pose.sum()), int((base & in_pose).sum()), gains
 
 
 def nearest_pose(pose_up: list, up_true) -> tuple[int, float]:
     """(index, angle in degrees) of the stable pose whose up (mesh frame) is nearest ``up_true``."""
-    u = np.asarray(up_true, float)
-    angles = [float(np.degrees(np.arccos(np.clip(np.dot(p, u) / np.linalg.norm(p) / np.linalg.norm(u), -1, 1))))
-              for p in pose_up]
+    angles = [pose_error_deg(p, up_true) for p in pose_up]
     k = int(np.argmin(angles))
     return k, angles[k]
 
@@ -96,7 +87,7 @@ def misses(run_dir: Path) -> list[dict]:
         if up is not None and poses:
             k, ang = nearest_pose([p["up_in_mesh_frame"] for p in poses], up)
             if cand is not None:
-                rec["candidate_deg"] = round(nearest_pose([poses[cand]["up_in_mesh_frame"]], up)[1], 1)
+                rec["candidate_deg"] = round(pose_error_deg(poses[cand]["up_in_mesh_frame"], up), 1)
             o = object_trials(run_dir, row)
             upright = dict(pose=k, deg=round(ang, 1), status=poses[k].get("status"))
             if o is not None:

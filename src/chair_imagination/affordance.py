@@ -183,9 +183,8 @@ def correct_sittings(J: np.ndarray, L: np.ndarray, H_m: np.ndarray, counts: Arra
         lo, hi = s.arm_back_height_m
         contacts = contacts_ok_all(counts, "paper", s.P_thr) | (contacts & (H_m > lo) & (H_m < hi))
     if s.wide_back_m > 0 and back_width_m is not None:
-        head, chest, rt, lt = _count_columns(counts)[:4]
         wide = np.asarray(back_width_m, float).reshape(-1) >= s.wide_back_m  # NaN (no back contact): False
-        contacts = contacts | (((head + chest) * lt * rt > 0) & wide)
+        contacts = contacts | (contacts_ok_all(counts, "paper", 0) & wide)  # the paper's back test, no count
     ok = (J < s.J_thr) & (L < s.L_thr) & (H_m > s.H_min_m) & (H_m < s.H_max_m) & contacts
     if s.min_seat_depth_m > 0 and thigh_seat_depth_m is not None:
         ok &= seat_depths(thigh_seat_depth_m) >= s.min_seat_depth_m

@@ -112,6 +112,14 @@ def _trial_arrays(o: ObjectTrials, a: AffordanceSettings, axes_ref: np.ndarray):
     return J, L, H, o.contact_counts
 
 
+def correct_trials(o: ObjectTrials, a: AffordanceSettings, arrays) -> np.ndarray:
+    """Which of an object's trials (t,) are correct sittings under ``a``, from its ``arrays``
+    (:func:`_trial_arrays`) and the seat and back measures stored with the trials."""
+    J, L, H, c = arrays
+    return affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
+                                       o.seat_hole_radius, o.seat_hollow_depth)
+
+
 def candidate(o: ObjectTrials, a: AffordanceSettings, d: DecisionSettings | None = None,
               axes_ref=None, arrays=None) -> tuple[int | None, int, float]:
     """(candidate pose index or None, N_cand, S_cand) of an object under affordance settings ``a``
@@ -119,9 +127,9 @@ def candidate(o: ObjectTrials, a: AffordanceSettings, d: DecisionSettings | None
     pipeline's rules (:mod:`chair_imagination.affordance`) over the stored trials."""
     d = DecisionSettings() if d is None else d
     axes_ref = link_reference_axes(a.link_reference) if axes_ref is None else axes_ref
-    J, L, H, c = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
-    correct = affordance.correct_sittings(J, L, H, c, a, o.thigh_seat_depth, o.back_width, o.seat_width,
-                                          o.seat_hole_radius, o.seat_hollow_depth)
+    arrays = arrays if arrays is not None else _trial_arrays(o, a, axes_ref)
+    J, L, H, _ = arrays
+    correct = correct_trials(o, a, arrays)
     scores = []
     for k in range(o.n_poses):
         m = o.pose_index == k
