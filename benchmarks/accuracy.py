@@ -10,7 +10,8 @@ heavy``, 80 objects), ``dev`` (``shared/data/dev``), ``messy-tune`` and ``messy-
 halves of the messy set, ``benchmarks/messy``; build it first with
 ``benchmarks/messy/build.py``), ``messy2`` (a second real set from 18 other sources,
 ``benchmarks/messy2``; built by the same script), ``messy3`` (a third, from 23 more sources,
-``benchmarks/messy3``) and ``messy4`` (a fourth, from 49 more sources, ``benchmarks/messy4``).
+``benchmarks/messy3``), ``messy4`` (a fourth, from 49 more sources, ``benchmarks/messy4``) and
+``messy5`` (a fifth, from 45 more sources, ``benchmarks/messy5``: tuning data from the start).
 ``messy4`` is for reporting: nothing is tuned on it.  (The messy set's test half was held out
 until 2026-12-18, ``messy2`` until the second session of 2026-12-21 and ``messy3`` until the
 fourth; the failures of all three have been studied since, so they are tuning data now.)
@@ -71,8 +72,9 @@ def main() -> None:
     ap.add_argument("--messy2", type=Path, default=HERE / "data" / "messy2")
     ap.add_argument("--messy3", type=Path, default=HERE / "data" / "messy3")
     ap.add_argument("--messy4", type=Path, default=HERE / "data" / "messy4")
+    ap.add_argument("--messy5", type=Path, default=HERE / "data" / "messy5")
     ap.add_argument("--sets", default="synthetic,dev",
-                    help="comma-separated: synthetic, soup, dev, messy-tune, messy-test, messy2, messy3, messy4")
+                    help="comma-separated: synthetic, soup, dev, messy-tune, messy-test, messy2, messy3, messy4, messy5")
     ap.add_argument("--skip-dev", action="store_true", help="(same as leaving dev out of --sets)")
     ap.add_argument("--skip-synthetic", action="store_true", help="(same as leaving synthetic out of --sets)")
     ap.add_argument("--seed", type=int, default=None,
@@ -114,7 +116,7 @@ def main() -> None:
             else:
                 print(f"messy set not found at {args.messy} (build it with benchmarks/messy/build.py): "
                       f"{set_name} skipped", file=sys.stderr)
-        elif set_name in ("messy2", "messy3", "messy4"):
+        elif set_name in ("messy2", "messy3", "messy4", "messy5"):
             where = getattr(args, set_name)
             if (where / "labels.csv").exists():
                 sets.append((set_name, where))
