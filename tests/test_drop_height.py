@@ -100,7 +100,9 @@ def test_a_box_seat_is_released_just_above_it():
     # End to end through imagine_functional_poses' placement: the trial specs carry the heights.
     obj = box_object([0.45, 0.5, 0.45])
     pose = StablePose(np.eye(3), np.array([0.0, 0.0, 0.225]), (0, 0))
-    s = Settings.preset("fast").replace(sitting={"drop_height_rule": "clearance", "futility_stop": True})
+    # The box has no back: the backless-pose shortcut would skip it before any trial is placed.
+    s = Settings.preset("fast").replace(sitting={"drop_height_rule": "clearance", "futility_stop": True,
+                                                 "skip_backless_poses": False})
     agent = build_agent(obj.extents_m, s.agent)
     seen = []
 

@@ -104,6 +104,7 @@ _RANGES: dict[str, dict[str, object]] = {
                          "seat_depth_cell_m", "support_cell_m"), _positive),
         "check_every_steps": _at_least_one, "seat_gap_bridge_m": _non_negative,
         **dict.fromkeys(("tumbled_link_score", "sit_offset_fraction", "drop_height_m", "drop_clearance_m", "backrest_rise_m", "backrest_seat_ahead_m",
+                         "back_rise_m", "back_reach_m",
                          "backrest_max_height_m", "backrest_front_within_m",
                          "object_lateral_friction", "fallen_pelvis_margin_m", "tumbled_after_steps"), _non_negative),
     },
@@ -533,6 +534,19 @@ class SittingSettings:
         thigh is thick in radius (5.9 cm for the 1.69 m body): rims, rails and edges that
         cannot hold a thigh's cross-section (fast mode; on the dev set every pose whose trials
         came near a sitting had a seat at least 9.8 cm deep).
+    skip_backless_poses : bool
+        Skip stable poses where the top surface nowhere rises ``back_rise_m`` above a seat cell
+        (as for ``skip_narrow_poses``) within ``back_reach_m`` of it: a correct sitting needs the
+        head, chest or an upper arm against the object, and nothing near the seat could touch
+        them (fast mode).
+    back_rise_m : float
+        ``skip_backless_poses``: the rise that could hold a back (0.10 m: half the least rise,
+        0.20 m within 25 cm, of any pose whose trials came near a sitting on the tuning sets;
+        the chest of the pre-sitting body is 0.28 m above its seat).
+    back_reach_m : float
+        ``skip_backless_poses``: how far from the seat cell that rise may be, along each axis of
+        the pose's raster (0.60 m: about as far behind the pelvis as the chest and head reach
+        when the body reclines as far as a correct sitting's link score allows, about 75°).
     futility_stop : bool
         Run a pose's trials in chunks of one trial per yaw (chunk c: yaw y at drop position
         (y + c) mod 3) and stop after a chunk if no trial so far came close to a sitting (both
@@ -577,6 +591,9 @@ class SittingSettings:
     prune_poses: bool = False
     skip_unsupported_poses: bool = False
     skip_narrow_poses: bool = False
+    skip_backless_poses: bool = False
+    back_rise_m: float = 0.10
+    back_reach_m: float = 0.60
     futility_stop: bool = False
 
 
@@ -897,7 +914,8 @@ SHORTCUTS: dict[str, dict] = {
     "preprocess": {"vhacd_min_voxel_m": 0.01},
     "stability": {"early_stop": True, "fold_euler_symmetry": True, "solver_iterations": 20},
     "sitting": {"early_stop": True, "skip_low_poses": True, "prune_poses": True, "solver_iterations": 20,
-                "skip_unsupported_poses": True, "skip_narrow_poses": True, "futility_stop": True},
+                "skip_unsupported_poses": True, "skip_narrow_poses": True, "skip_backless_poses": True,
+                "futility_stop": True},
 }
 
 
@@ -911,7 +929,7 @@ SEAT_SEARCH: dict[str, dict] = {"seats": {"probes_per_side": 3}}
 #: The sitting shortcuts that leave poses or trials unsimulated (``calibrate`` re-scores every
 #: trial of every pose, so it turns them all off).
 TRIAL_SKIPPING_SHORTCUTS = ("skip_low_poses", "prune_poses", "skip_unsupported_poses", "skip_narrow_poses",
-                            "futility_stop")
+                            "skip_backless_poses", "futility_stop")
 
 
 def _merge(*parts: dict) -> dict:
@@ -985,8 +1003,8 @@ class Settings:
         ``"paper-fast"``
             ``paper`` with the shortcuts (to measure the shortcuts on the paper's model).
         ``"ci"``
-            ``fast`` with a coarse drop grid (π/4) and decomposition, for quick tests; not for
-            results.
+            ``fast`` with a coarse drop grid (π/4) and decomposition, and every pose tried
+            (``skip_backless_poses`` off), for quick tests; not for results.
         """
         base = cls()
         if name == "paper":
@@ -1013,6 +1031,9 @@ class Settings:
                 preset_name="ci",
                 preprocess=dict(vhacd_resolution=50_000),
                 stability=dict(grid_step_rad=math.pi / 4),
+                # The tests' small blocks have nothing to lean on: every pose is tried, so that
+                # their determinism and executor tests still run sitting trials.
+                sitting=dict(skip_backless_poses=False),
             )
         raise SettingsError(f"unknown preset {name!r} (choose {', '.join(PRESETS)})")
 

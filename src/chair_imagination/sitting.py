@@ -531,7 +531,8 @@ class PoseOutcome:
         "evaluated"; "skipped_low" (top below H_min: no correct sitting possible); "pruned"
         (could not beat the candidate even if every trial were correct); "skipped_unsupported"
         (no upward-facing surface in the sitting-height window); "skipped_narrow" (that surface
-        is nowhere deeper than a thigh's radius); "abandoned" (futility stop:
+        is nowhere deeper than a thigh's radius); "skipped_backless" (nothing rises near the
+        seat to hold a back: ``skip_backless_poses``); "abandoned" (futility stop:
         no trial of the first drop position(s) came close to a sitting; partial scores kept).
     top_height_m : float
         Height of the object's top in this pose.
@@ -615,7 +616,8 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             continue
         # The support test and the drop origin read the same raster: build it once per pose.
         surface = (support.pose_surface(obj, poses[k], cell_m=s.support_cell_m)
-                   if s.skip_unsupported_poses or s.drop_origin != "obb_centre" or s.drop_height_rule != "top"
+                   if (s.skip_unsupported_poses or s.skip_backless_poses or s.drop_origin != "obb_centre"
+                       or s.drop_height_rule != "top")
                    else None)
         if s.skip_unsupported_poses and not surface.supporting(*seat_window_m(a)).any():
             outcomes[k] = PoseOutcome(k, "skipped_unsupported", tops[k])
@@ -625,6 +627,11 @@ def imagine_functional_poses(obj, poses, agent, settings: Settings, runner: Tria
             if float(depth.max(initial=0.0)) < agent.thigh_radius_m:
                 outcomes[k] = PoseOutcome(k, "skipped_narrow", tops[k])
                 continue
+        if s.skip_backless_poses and support.back_rise_m(
+                surface, *seat_window_m(a), min_depth_m=agent.thigh_radius_m, reach_m=s.back_reach_m,
+                bridge_m=s.seat_gap_bridge_m) < s.back_rise_m:
+            outcomes[k] = PoseOutcome(k, "skipped_backless", tops[k])
+            continue
         origin = (0.0, 0.0)
         if s.drop_origin != "obb_centre":
             o = support.support_origin(surface, *seat_window_m(a), bridge_m=s.seat_gap_bridge_m)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .stability import R_from_euler
 
-__all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "pose_triangles", "pose_surface",
+__all__ = ["TopSurface", "top_surface", "support_origin", "backrest_origins", "back_rise_m", "pose_triangles", "pose_surface",
            "pose_mesh_triangles", "pose_mesh_surface", "to_pose_frame", "seat_depth_map", "bridged", "seat_mask",
            "run_extent", "seat_width_m", "seat_hole_radius_m", "lookup", "plan_det", "plan_barycentric"]
 
@@ -280,6 +280,30 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
         k = int(np.argmin(np.where(good, d2_default, np.inf)))
         out.append(np.array([X[ii[k], jj[k]], Y[ii[k], jj[k]]]))
     return out
+
+
+def back_rise_m(surface: TopSurface, lo_m: float, hi_m: float, *, min_depth_m: float, reach_m: float,
+                bridge_m: float = 0.04) -> float:
+    """How far the top surface rises above a seat within ``reach_m`` of it, at most (m).
+
+    Seat cells are those that could carry a seated body (height in [lo, hi], slope within 60°)
+    at least ``min_depth_m`` from their region's edge (gaps up to ``bridge_m`` bridged).  For each,
+    the highest cell at most ``reach_m`` from it along both raster axes (a square, which holds
+    the disc of that radius: a rise is never missed, one up to √2·reach away may be counted),
+    minus its own height; the largest of these.  What touches a sitter's head, chest or upper
+    arms rises above the seat near it: a small value means nothing there can hold a back.
+    −inf when no cell is a seat.
+    """
+    from scipy.ndimage import maximum_filter
+
+    seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m, bridge_m) >= min_depth_m)
+    if not seat.any():
+        return float("-inf")
+    h = np.where(np.isfinite(surface.height_m), surface.height_m, -np.inf)
+    r = int(np.ceil(reach_m / surface.cell_m - 1e-9))
+    # A square window is separable (two 1-D passes); a disc is not, and is far slower.
+    highest = maximum_filter(h, size=2 * r + 1, mode="constant", cval=-np.inf)
+    return float(np.max(highest[seat] - h[seat]))
 
 
 def _obb_to_pose_frame(points_obb: np.ndarray, obj, R0: np.ndarray, com_height_m: float) -> np.ndarray:
