@@ -212,7 +212,7 @@ def backrest_origins(surface: TopSurface, lo_m: float, hi_m: float, facings: np.
     list of k (2,) float arrays, or None where no cell qualifies.
     """
     h = np.where(np.isfinite(surface.height_m), surface.height_m, -np.inf)
-    seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m, bridge_m) >= min_depth_m)
+    seat = _seat_cells(surface, lo_m, hi_m, min_depth_m, bridge_m)
     if max_height_m > 0:
         seat &= h <= max_height_m
     out = []
@@ -296,7 +296,7 @@ def back_rise_m(surface: TopSurface, lo_m: float, hi_m: float, *, min_depth_m: f
     """
     from scipy.ndimage import maximum_filter
 
-    seat = surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m, bridge_m) >= min_depth_m)
+    seat = _seat_cells(surface, lo_m, hi_m, min_depth_m, bridge_m)
     if not seat.any():
         return float("-inf")
     h = np.where(np.isfinite(surface.height_m), surface.height_m, -np.inf)
@@ -353,6 +353,12 @@ def to_pose_frame(points_world: np.ndarray, obj, R_world_obb: np.ndarray, com_wo
     p_obb = (p - np.asarray(com_world_m)) @ np.asarray(R_world_obb) + obj.com_obb_m
     roll, pitch = pose.roll_pitch
     return _obb_to_pose_frame(p_obb, obj, R_from_euler(roll, pitch, 0.0), pose.com_height_m)
+
+
+def _seat_cells(surface: TopSurface, lo_m: float, hi_m: float, min_depth_m: float, bridge_m: float) -> np.ndarray:
+    """Cells (nx, ny) that could carry a seated body (``TopSurface.supporting``) at least
+    ``min_depth_m`` inside their seat (:func:`seat_depth_map`, gaps up to ``bridge_m`` bridged)."""
+    return surface.supporting(lo_m, hi_m) & (seat_depth_map(surface, lo_m, hi_m, bridge_m) >= min_depth_m)
 
 
 def seat_depth_map(surface: TopSurface, lo_m: float, hi_m: float, bridge_m: float = 0.04) -> np.ndarray:
